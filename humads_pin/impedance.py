@@ -1,0 +1,265 @@
+"""Arm impedance validation (paper section III): the driver holds a free, almost massless wheel
+with both arms, a torque disturbance turns it, and eq. 8,
+
+    theta(s) / T_hm(s) = 1 / (J_hm s^2 + B_hm s + K_hm),
+
+is fitted to the simulated torque-to-angle response and compared with Pick & Cole (2007).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from humads_pin.controller import DriverGains, MotionController, driver_mode
+from humads_pin.dynamics import DEFAULT_DT_S, FREE_COLUMN, ArmWheelPlant, check_dt, load_model
+from humads_pin.errors import InputError
+from humads_pin.planner import PostureTable
+from humads_pin.resources import data_dir
+
+
+@dataclass(frozen=True)
+class ArmImpedance:
+    """Second-order arm-steering impedance of eq. 8, as seen at the wheel."""
+
+    inertia_kgm2: float
+    damping_nms_per_rad: float
+    stiffness_nm_per_rad: float
+
+    @property
+    def natural_frequency_hz(self) -> float:
+        return math.sqrt(max(self.stiffness_nm_per_rad, 0.0) / self.inertia_kgm2) / (2 * math.pi)
+
+    @property
+    def damping_ratio(self) -> float:
+        return self.damping_nms_per_rad / (
+            2.0 * math.sqrt(max(self.stiffness_nm_per_rad, 1e-12) * self.inertia_kgm2))
+
+    def response(self, t_s: np.ndarray, torque_nm: np.ndarray) -> np.ndarray:
+        """Wheel angle [rad] of this model driven by ``torque_nm`` from rest.
+
+        The torque is held over each sample (zero-order hold), as in our fixed-step simulation;
+        the exact ZOH discretisation comes from python-control, the filtering from SciPy.
+        """
+        import control
+        from scipy.signal import lfilter
+
+        dt = float(t_s[1] - t_s[0])
+        sys = control.tf([1.0], [self.inertia_kgm2, self.damping_nms_per_rad,
+                                 self.stiffness_nm_per_rad])
+        num, den = control.tfdata(control.sample_system(sys, dt, method="zoh"))
+        num, den = np.ravel(num[0][0]), np.ravel(den[0][0])
+        # tfdata drops leading zeros: re-align so y[n] depends on u[n-1] (strictly proper).
+        num = np.r_[np.zeros(den.size - num.size), num]
+        return lfilter(num / den[0], den / den[0], torque_nm)
+
+
+@dataclass(frozen=True)
+class DisturbanceParams:
+    """Wheel torque disturbances (ESTIMATE, see scenarios/impedance_validation.toml)."""
+
+    pulse_torque_nm: float = 2.0
+    pulse_duration_s: float = 0.2
+    pulse_record_s: float = 4.0
+    random_rms_nm: float = 1.0
+    random_band_hz: tuple[float, float] = (0.1, 10.0)
+    random_duration_s: float = 30.0
+    random_seed: int = 20070601
+
+
+@dataclass(frozen=True)
+class ValidationSpec:
+    references: dict[str, ArmImpedance]
+    disturbance: DisturbanceParams = field(default_factory=DisturbanceParams)
+
+
+def load_validation_spec(path: str | Path | None = None) -> ValidationSpec:
+    """Read the reference impedances and disturbances from a TOML file."""
+    p = Path(path) if path is not None else data_dir("scenarios") / "impedance_validation.toml"
+    try:
+        raw = tomllib.loads(p.read_text())
+    except OSError as exc:
+        raise InputError(f"validation file {str(p)!r} cannot be read: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"validation file {str(p)!r} is not valid TOML: {exc}") from None
+    refs = {}
+    for mode, vals in raw.get("reference", {}).items():
+        try:
+            refs[mode] = ArmImpedance(**vals)
+        except TypeError as exc:
+            raise InputError(f"{p}: [reference.{mode}] {exc}") from None
+    d = dict(raw.get("disturbance", {}))
+    if "random_band_hz" in d:
+        d["random_band_hz"] = tuple(d["random_band_hz"])
+    try:
+        dist = DisturbanceParams(**d)
+    except TypeError as exc:
+        raise InputError(f"{p}: [disturbance] {exc}") from None
+    return ValidationSpec(references=refs, disturbance=dist)
+
+
+def pulse_torque(d: DisturbanceParams, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    t = np.arange(round(d.pulse_record_s / dt_s)) * dt_s
+    return t, np.where(t < d.pulse_duration_s - 0.5 * dt_s, d.pulse_torque_nm, 0.0)
+
+
+def random_torque(d: DisturbanceParams, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Band-limited random torque: a random-phase multisine on the band, scaled to the RMS.
+
+    Equal amplitudes on every frequency k/T in the band excite the whole band evenly, which is
+    what the fit needs; a 0.5 s cosine ramp at the start avoids a torque step.
+    """
+    n = round(d.random_duration_s / dt_s)
+    t = np.arange(n) * dt_s
+    f_lo, f_hi = d.random_band_hz
+    freqs = np.arange(max(1, math.ceil(f_lo * d.random_duration_s)),
+                      math.floor(f_hi * d.random_duration_s) + 1) / d.random_duration_s
+    rng = np.random.default_rng(d.random_seed)
+    phases = rng.uniform(0.0, 2 * math.pi, freqs.size)
+    u = np.zeros(n)
+    for f, ph in zip(freqs, phases, strict=True):
+        u += np.cos(2 * math.pi * f * t + ph)
+    ramp = np.clip(t / 0.5, 0.0, 1.0)
+    u *= 0.5 - 0.5 * np.cos(math.pi * ramp)
+    return t, u * (d.random_rms_nm / math.sqrt(np.mean(u**2)))
+
+
+@dataclass
+class HoldResponse:
+    t_s: np.ndarray
+    torque_nm: np.ndarray
+    angle_rad: np.ndarray
+    rate_radps: np.ndarray
+    hand_force_right_world_n: np.ndarray
+    joint_torque_nm: np.ndarray
+
+
+def simulate_hold(plant: ArmWheelPlant, table: PostureTable, gains: DriverGains,
+                  torque_nm: np.ndarray) -> HoldResponse:
+    """Hold the wheel at the initial posture (q_d constant, delta_r = 0) under a wheel torque."""
+    q0 = np.r_[table.q_nominal, 0.0]
+    plant.set_state(q0)
+    ctrl = MotionController(plant, gains)
+    zero = np.zeros(plant.n_arm)
+    q_d = table.q_nominal
+    n = torque_nm.size
+    angle, rate = np.empty(n), np.empty(n)
+    f_r = np.empty((n, 3))
+    taus = np.empty((n, plant.n_arm))
+    for i in range(n):
+        plant.compute()
+        angle[i], rate[i] = plant.q[-1], plant.v[-1]
+        f_r[i] = plant.gs.force_on_hand_world[0]
+        tau = ctrl.torque(q_d, zero, zero, 0.0)
+        taus[i] = tau
+        plant.advance(tau, float(torque_nm[i]))
+    return HoldResponse(np.arange(n) * plant.dt_s, torque_nm, angle, rate, f_r, taus)
+
+
+def fit_impedance(t_s: np.ndarray, torque_nm: np.ndarray, angle_rad: np.ndarray,
+                  extra_inertia_kgm2: float = 0.0) -> tuple[ArmImpedance, float]:
+    """Output-error fit of eq. 8; returns the impedance and the fit's variance accounted for.
+
+    Start from an equation-error least-squares fit (T = J a + B w + K theta on finite-difference
+    derivatives), then minimise the simulated-minus-measured angle with scipy. The fitted inertia
+    minus ``extra_inertia_kgm2`` (the wheel's own) is J_hm.
+    """
+    from scipy.optimize import least_squares
+
+    dt = float(t_s[1] - t_s[0])
+    w = np.gradient(angle_rad, dt)
+    a = np.gradient(w, dt)
+    x0, *_ = np.linalg.lstsq(np.column_stack([a, w, angle_rad]), torque_nm, rcond=None)
+    x0 = np.maximum(x0, 1e-3)
+    scale = np.sqrt(np.mean(angle_rad**2))
+
+    def resid(logx: np.ndarray) -> np.ndarray:
+        j, b, k = np.exp(logx)
+        return (ArmImpedance(j, b, k).response(t_s, torque_nm) - angle_rad) / scale
+
+    sol = least_squares(resid, np.log(x0), x_scale=1.0, xtol=1e-10, ftol=1e-12)
+    j, b, k = np.exp(sol.x)
+    vaf = 1.0 - float(np.mean(sol.fun**2))
+    return ArmImpedance(j - extra_inertia_kgm2, b, k), vaf
+
+
+def nrmse(sim: np.ndarray, ref: np.ndarray) -> float:
+    """RMS of the difference over the RMS of the reference (0 = identical)."""
+    return float(np.sqrt(np.mean((sim - ref) ** 2)) / np.sqrt(np.mean(ref**2)))
+
+
+@dataclass
+class ModeResult:
+    mode: str
+    gains: DriverGains
+    fitted: ArmImpedance
+    reference: ArmImpedance
+    fit_vaf: float
+    pulse_fit_vaf: float
+    nrmse_random: float
+    nrmse_pulse: float
+    pulse: HoldResponse
+    random: HoldResponse
+    reference_pulse_rad: np.ndarray
+    reference_random_rad: np.ndarray
+    sim_time_s: float
+    wall_time_s: float
+    #: K_P * J, K_D * J with J the fitted reflected inertia: the feedback-linearised PD alone.
+    pd_prediction: ArmImpedance = field(init=False)
+
+    def __post_init__(self) -> None:
+        j = self.fitted.inertia_kgm2
+        self.pd_prediction = ArmImpedance(j, self.gains.kd_per_s * j, self.gains.kp_per_s2 * j)
+
+    def summary(self) -> dict[str, float | str]:
+        f, r = self.fitted, self.reference
+        return {
+            "mode": self.mode,
+            "J_hm_kgm2": f.inertia_kgm2, "B_hm_nms_per_rad": f.damping_nms_per_rad,
+            "K_hm_nm_per_rad": f.stiffness_nm_per_rad,
+            "natural_frequency_hz": f.natural_frequency_hz, "damping_ratio": f.damping_ratio,
+            "K_over_B_per_s": f.stiffness_nm_per_rad / f.damping_nms_per_rad,
+            "Kp_over_Kd_per_s": self.gains.kp_per_s2 / self.gains.kd_per_s,
+            "ref_J_hm_kgm2": r.inertia_kgm2, "ref_B_hm_nms_per_rad": r.damping_nms_per_rad,
+            "ref_K_hm_nm_per_rad": r.stiffness_nm_per_rad,
+            "fit_vaf": self.fit_vaf, "pulse_fit_vaf": self.pulse_fit_vaf,
+            "nrmse_random": self.nrmse_random, "nrmse_pulse": self.nrmse_pulse,
+            "sim_time_s": self.sim_time_s, "wall_time_s": self.wall_time_s,
+        }
+
+
+def run_mode(mode: str, spec: ValidationSpec, dt_s: float = DEFAULT_DT_S,
+             plant: ArmWheelPlant | None = None, table: PostureTable | None = None) -> ModeResult:
+    """Validate one driver mode: simulate both disturbances, fit eq. 8, compare."""
+    gains = driver_mode(mode)
+    if mode not in spec.references:
+        raise InputError(f"no Pick & Cole reference for mode {mode!r}; "
+                         f"the file has {', '.join(spec.references)}")
+    dt = check_dt(dt_s)
+    if plant is None:
+        plant = ArmWheelPlant(load_model("arms_validation.urdf"), column=FREE_COLUMN, dt_s=dt)
+    if table is None:
+        table = PostureTable(plant)
+    j_wheel = plant.wheel_inertia_kgm2
+    t0 = time.perf_counter()
+    tp, up = pulse_torque(spec.disturbance, dt)
+    tr, ur = random_torque(spec.disturbance, dt)
+    pulse = simulate_hold(plant, table, gains, up)
+    rnd = simulate_hold(plant, table, gains, ur)
+    wall = time.perf_counter() - t0
+    fitted, vaf = fit_impedance(tr, ur, rnd.angle_rad, extra_inertia_kgm2=j_wheel)
+    total = ArmImpedance(fitted.inertia_kgm2 + j_wheel, fitted.damping_nms_per_rad,
+                         fitted.stiffness_nm_per_rad)
+    pulse_pred = total.response(tp, up)
+    pulse_vaf = 1.0 - float(np.mean((pulse_pred - pulse.angle_rad) ** 2)
+                            / np.mean(pulse.angle_rad**2))
+    ref = spec.references[mode]
+    ref_p, ref_r = ref.response(tp, up), ref.response(tr, ur)
+    return ModeResult(mode, gains, fitted, ref, vaf, pulse_vaf, nrmse(rnd.angle_rad, ref_r),
+                      nrmse(pulse.angle_rad, ref_p), pulse, rnd, ref_p, ref_r,
+                      sim_time_s=float(tp[-1] + tr[-1] + 2 * dt), wall_time_s=wall)

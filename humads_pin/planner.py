@@ -1,0 +1,199 @@
+"""Human motion planner (paper section II.B): desired joint angles from a steering angle.
+
+Weighted least-squares inverse kinematics on virtual markers, as OpenSim's IK does in HuMADS:
+hand markers (high weight) on the rim grip points at the reference steering angle, elbow markers
+(low weight) at their nominal driving positions to keep a natural posture. Shoulder markers of
+the paper add nothing here because our shoulder centres are fixed to the thorax.
+
+Solving IK every control step is slow and unnecessary: q_d depends on the steering angle only, so
+:class:`PostureTable` solves it once on a grid and interpolates with cubic splines, giving
+q_d(delta), dq_d/d delta and d2q_d/d delta2, hence q_d_dot and q_d_ddot by the chain rule.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.interpolate import CubicSpline
+
+from humads_pin.body import ELBOW_FRAMES, HAND_FRAMES, RIM_FRAMES
+from humads_pin.dynamics import ArmWheelPlant
+from humads_pin.errors import InputError, SimulationError
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Virtual-marker weights and the posture grid.
+
+    Weights are ESTIMATE: the paper's Fig. 3 values are not legible in the source; we follow its
+    heuristic (extremities weighted far above the posture markers).
+    """
+
+    hand_weight: float = 1000.0
+    elbow_weight: float = 1.0
+    #: Elbow "hint" used once to pick the nominal swivel: below and outside the shoulder-grip
+    #: line, as a relaxed driver lets the elbows hang [m], thorax frame, right arm (mirrored left).
+    elbow_hint_right_m: tuple[float, float, float] = (0.15, -0.30, -0.60)
+    #: Grid of steering angles [rad]. Beyond about +/-100 deg a 3+1-DOF arm can no longer keep
+    #: both hands on the rim without hand-over-hand steering, which the model does not do.
+    grid_min_rad: float = -math.radians(100.0)
+    grid_max_rad: float = math.radians(100.0)
+    grid_step_rad: float = math.radians(1.0)
+    #: Largest hand-to-rim distance accepted on the grid [m].
+    hand_tolerance_m: float = 1.0e-3
+
+    def __post_init__(self) -> None:
+        if not (self.hand_weight > 0 and self.elbow_weight > 0):
+            raise InputError("planner weights must be > 0")
+        if not (self.grid_min_rad < 0.0 < self.grid_max_rad and self.grid_step_rad > 0):
+            raise InputError("planner grid must span 0 with a positive step")
+
+
+class MarkerIK:
+    """Weighted least-squares IK on the arm joints at a given wheel angle (Gauss-Newton)."""
+
+    def __init__(self, plant: ArmWheelPlant, params: PlannerParams) -> None:
+        self.plant = plant
+        self.params = params
+        m = plant.model
+        self.hand = [m.getFrameId(n) for n in HAND_FRAMES]
+        self.rim = [m.getFrameId(n) for n in RIM_FRAMES]
+        self.elbow = [m.getFrameId(n) for n in ELBOW_FRAMES]
+        self.elbow_targets = np.zeros((2, 3))
+
+    def _residual(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        m, d, p = self.plant.model, self.plant.data, self.params
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+        na = self.plant.n_arm
+        res, jac = [], []
+        wh, we = math.sqrt(p.hand_weight), math.sqrt(p.elbow_weight)
+        lwa = pin.LOCAL_WORLD_ALIGNED
+        for h in range(2):
+            res.append(wh * (d.oMf[self.hand[h]].translation - d.oMf[self.rim[h]].translation))
+            jac.append(wh * pin.getFrameJacobian(m, d, self.hand[h], lwa)[:3, :na])
+            res.append(we * (d.oMf[self.elbow[h]].translation - self.elbow_targets[h]))
+            jac.append(we * pin.getFrameJacobian(m, d, self.elbow[h], lwa)[:3, :na])
+        return np.concatenate(res), np.vstack(jac)
+
+    def solve(self, wheel_rad: float, q0: np.ndarray, iters: int = 200) -> np.ndarray:
+        """Levenberg-Marquardt from ``q0`` with the wheel held at ``wheel_rad``."""
+        q = q0.copy()
+        q[self.plant.wheel_idx] = wheel_rad
+        na = self.plant.n_arm
+        r, j = self._residual(q)
+        cost = float(r @ r)
+        lam = 1e-3
+        eye = np.eye(na)
+        for _ in range(iters):
+            jtj, g = j.T @ j, j.T @ r
+            step = np.linalg.solve(jtj + lam * (np.diag(np.diag(jtj)) + 1e-9 * eye), -g)
+            trial = q.copy()
+            trial[:na] += step
+            r_t, j_t = self._residual(trial)
+            cost_t = float(r_t @ r_t)
+            if cost_t < cost:
+                q, r, j, cost = trial, r_t, j_t, cost_t
+                lam = max(lam / 3.0, 1e-12)
+                if np.linalg.norm(step) < 1e-12:
+                    break
+            else:
+                lam *= 4.0
+                if lam > 1e12:
+                    break
+        return q
+
+    def hand_errors_m(self, q: np.ndarray) -> np.ndarray:
+        m, d = self.plant.model, self.plant.data
+        pin.forwardKinematics(m, d, q)
+        pin.updateFramePlacements(m, d)
+        return np.array([np.linalg.norm(d.oMf[h].translation - d.oMf[r].translation)
+                         for h, r in zip(self.hand, self.rim, strict=True)])
+
+
+def nominal_posture(plant: ArmWheelPlant, params: PlannerParams | None = None) -> np.ndarray:
+    """Driving posture at zero steering: hands on the grips, elbows towards the hint."""
+    p = params or PlannerParams()
+    ik = MarkerIK(plant, p)
+    hx, hy, hz = p.elbow_hint_right_m
+    ik.elbow_targets[:] = [(hx, hy, hz), (hx, -hy, hz)]
+    # Start from arms reaching forward with bent elbows.
+    q0 = pin.neutral(plant.model)
+    for i, name in enumerate(plant.arm_joint_names):
+        if name.endswith("shoulder_flexion"):
+            q0[i] = math.radians(40.0)
+        elif name.endswith("elbow_flexion"):
+            q0[i] = math.radians(60.0)
+    return ik.solve(0.0, q0)
+
+
+class PostureTable:
+    """q_d(delta) on a grid of steering angles, interpolated by cubic splines per joint."""
+
+    def __init__(self, plant: ArmWheelPlant, params: PlannerParams | None = None) -> None:
+        self.params = p = params or PlannerParams()
+        self.n_arm = plant.n_arm
+        ik = MarkerIK(plant, p)
+        q_nom = nominal_posture(plant, p)
+        # Elbow markers sit where the nominal posture puts the elbows; a few fixed-point passes
+        # make markers and posture consistent, so the hands are exactly on the rim at zero.
+        for _ in range(4):
+            pin.forwardKinematics(plant.model, plant.data, q_nom)
+            pin.updateFramePlacements(plant.model, plant.data)
+            ik.elbow_targets[:] = [plant.data.oMf[f].translation for f in ik.elbow]
+            q_nom = ik.solve(0.0, q_nom)
+        n_half_lo = round(-p.grid_min_rad / p.grid_step_rad)
+        n_half_hi = round(p.grid_max_rad / p.grid_step_rad)
+        grid = p.grid_step_rad * np.arange(-n_half_lo, n_half_hi + 1)
+        table = np.zeros((grid.size, plant.n_arm))
+        errs = np.zeros(grid.size)
+        i0 = n_half_lo
+        # March outwards from zero, warm-starting each solve from its neighbour.
+        for order in (range(i0, grid.size), range(i0, -1, -1)):
+            q = q_nom.copy()
+            for i in order:
+                q = ik.solve(float(grid[i]), q)
+                table[i] = q[: plant.n_arm]
+                errs[i] = ik.hand_errors_m(q).max()
+        if errs.max() > p.hand_tolerance_m:
+            bad = int(np.argmax(errs))
+            raise SimulationError(f"posture IK leaves a hand {errs[bad] * 1e3:.2f} mm off the rim "
+                                  f"at {math.degrees(grid[bad]):.0f} deg (tolerance "
+                                  f"{p.hand_tolerance_m * 1e3:.1f} mm)")
+        self.grid_rad = grid
+        self.q_table = table
+        self.max_hand_error_m = float(errs.max())
+        # The zero-angle row, with the elbow markers exactly at their targets.
+        self.q_nominal = table[i0].copy()
+        spline = CubicSpline(grid, table, axis=0, bc_type="natural")
+        # Piecewise coefficients c[k, interval, joint] of (x - x_i)^(3-k), for a fast evaluator.
+        self._c = np.ascontiguousarray(spline.c)
+        self._x0 = float(grid[0])
+        self._h = float(p.grid_step_rad)
+        self._nint = grid.size - 1
+        self._spline = spline
+
+    def evaluate(self, delta_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, dq/d delta, d2q/d delta2) at a steering angle."""
+        u = (delta_rad - self._x0) / self._h
+        i = int(u)
+        if not (0.0 <= u <= self._nint):
+            lo, hi = math.degrees(self.grid_rad[0]), math.degrees(self.grid_rad[-1])
+            raise SimulationError(f"reference steering angle {math.degrees(delta_rad):.1f} deg is "
+                                  f"outside the posture table [{lo:.0f}, {hi:.0f}] deg")
+        i = min(i, self._nint - 1)
+        x = delta_rad - (self._x0 + i * self._h)
+        c3, c2, c1, c0 = self._c[0, i], self._c[1, i], self._c[2, i], self._c[3, i]
+        q = ((c3 * x + c2) * x + c1) * x + c0
+        dq = (3.0 * c3 * x + 2.0 * c2) * x + c1
+        ddq = 6.0 * c3 * x + 2.0 * c2
+        return q, dq, ddq
+
+    def desired(self, delta_r: float, delta_r_dot: float, delta_r_ddot: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q_d, q_d_dot, q_d_ddot for a reference steering angle and its derivatives."""
+        q, dq, ddq = self.evaluate(delta_r)
+        return q, dq * delta_r_dot, ddq * (delta_r_dot * delta_r_dot) + dq * delta_r_ddot

@@ -1,0 +1,153 @@
+"""Result files: HDF5 with units and provenance, written atomically; output-folder checks.
+
+Every file carries, as root attributes, the package version, the git revision when the code runs
+from a checkout, library versions, the command line, the creation time and the full parameter
+set (JSON). Datasets carry a ``unit`` attribute. Files are written under a temporary name in the
+target folder and renamed when complete, so an interrupted run never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import json
+import os
+import platform
+import subprocess
+import sys
+from collections.abc import Mapping
+from contextlib import contextmanager
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from humads_pin import PACKAGE_DIR, __version__
+from humads_pin.errors import InputError
+
+_LIBS = ("pin", "numpy", "scipy", "control", "h5py", "click", "matplotlib")
+
+
+def git_revision() -> str:
+    """``git describe`` of the source checkout, or 'unknown' for an installed wheel."""
+    try:
+        out = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"],
+                             cwd=PACKAGE_DIR.parent, capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else "unknown"
+
+
+def library_versions() -> dict[str, str]:
+    vers = {"python": platform.python_version()}
+    for lib in _LIBS:
+        try:
+            vers[lib] = metadata.version(lib)
+        except metadata.PackageNotFoundError:
+            vers[lib] = "not installed"
+    return vers
+
+
+def provenance() -> dict[str, str]:
+    return {
+        "humads_pin_version": __version__,
+        "git_revision": git_revision(),
+        "library_versions": json.dumps(library_versions()),
+        "command_line": " ".join(sys.argv),
+        "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "host_cpu_count": str(os.cpu_count()),
+    }
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Dataclasses, tuples, NumPy scalars and arrays to plain JSON types."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def prepare_output_dir(path: str | Path) -> Path:
+    """Create ``path`` if needed and check it is a writable folder, before any work is done."""
+    d = Path(path)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out {str(d)!r} cannot be created: {exc.strerror}; "
+                         "allowed: a writable folder") from None
+    if not d.is_dir():
+        raise InputError(f"--out {str(d)!r} is not a folder; allowed: a writable folder")
+    if not os.access(d, os.W_OK | os.X_OK):
+        raise InputError(f"--out {str(d)!r} is not writable; allowed: a writable folder")
+    return d
+
+
+@contextmanager
+def atomic_path(final: Path):
+    """Yield a temporary path next to ``final``; rename it to ``final`` only on success."""
+    final = Path(final)
+    tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
+    try:
+        yield tmp
+        os.replace(tmp, final)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _write_group(grp, tree: Mapping[str, Any]) -> None:
+    for key, val in tree.items():
+        if isinstance(val, Signal):
+            ds = grp.create_dataset(key, data=np.asarray(val.data), compression="gzip",
+                                    compression_opts=4, shuffle=True)
+            ds.attrs["unit"] = val.unit
+            if val.description:
+                ds.attrs["description"] = val.description
+        elif isinstance(val, Mapping):
+            _write_group(grp.require_group(key), val)
+        else:
+            grp.attrs[key] = val if isinstance(val, (int, float, str, np.number)) \
+                else json.dumps(to_jsonable(val))
+
+
+@dataclasses.dataclass(frozen=True)
+class Signal:
+    """A logged array with its unit."""
+
+    data: np.ndarray
+    unit: str
+    description: str = ""
+
+
+def write_hdf5(path: str | Path, tree: Mapping[str, Any], parameters: Any) -> Path:
+    """Write a nested mapping of :class:`Signal` / scalar attributes to ``path`` atomically.
+
+    Mappings become groups, Signals datasets, other values attributes; ``parameters`` is stored
+    as JSON in the root attribute ``parameters``.
+    """
+    import h5py
+
+    final = Path(path)
+    with atomic_path(final) as tmp, h5py.File(tmp, "w") as f:
+        for k, v in provenance().items():
+            f.attrs[k] = v
+        f.attrs["parameters"] = json.dumps(to_jsonable(parameters), sort_keys=True)
+        _write_group(f, tree)
+    return final
+
+
+def save_figure(fig, path: Path) -> Path:
+    """Save a Matplotlib figure atomically as PNG."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=130, format="png")
+    return path

@@ -1,0 +1,51 @@
+"""Motion controller: eq. 3-6 against Pinocchio's own forward dynamics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from humads_pin.controller import DRIVER_MODES, RELAXED, TENSE, MotionController, driver_mode
+from humads_pin.dynamics import ArmWheelPlant
+from humads_pin.errors import InputError
+
+
+def test_feedback_linearisation_identity(driver_model, posture_table):
+    """ABA of (tau + grip forces) = a_q + M^-1 J^T F: eq. 3 cancels everything but the grips."""
+    plant = ArmWheelPlant(driver_model)
+    rng = np.random.default_rng(3)
+    n = plant.n_arm
+    for gains in (RELAXED, TENSE):
+        q = np.r_[posture_table.q_nominal + 0.05 * rng.normal(size=n), 0.1]
+        v = rng.normal(size=plant.nv)
+        plant.set_state(q, v)
+        plant.compute()
+        ctrl = MotionController(plant, gains)
+        tau = ctrl.torque(posture_table.q_nominal, np.zeros(n), np.zeros(n), 0.0)
+        full = np.r_[tau, plant.column_torque_nm] + plant.grip_gen_force
+        acc = pin.aba(driver_model, driver_model.createData(), q, v, full)
+        expected = ctrl.a_q + np.linalg.solve(plant.mass_matrix[:n, :n], plant.grip_gen_force[:n])
+        np.testing.assert_allclose(acc[:n], expected, atol=1e-8)
+
+
+def test_desired_rim_force_pushes_towards_reference(driver_model, posture_table):
+    plant = ArmWheelPlant(driver_model)
+    plant.set_state(np.r_[posture_table.q_nominal, 0.1])
+    plant.compute()
+    ctrl = MotionController(plant, TENSE)
+    ctrl.torque(posture_table.q_nominal, np.zeros(8), np.zeros(8), 0.0)
+    for h in range(2):
+        fd = ctrl.rim_force_desired_world[h]
+        t = plant.gs.rim_tangent_world[h]
+        assert float(fd @ t) == pytest.approx(-TENSE.kgs_n_per_rad * 0.1)
+
+
+def test_relaxed_has_no_force_feedback():
+    assert RELAXED.kf == 0 and RELAXED.kgs_n_per_rad == 0  # PAPER Table I
+
+
+def test_mode_registry():
+    assert set(DRIVER_MODES) == {"tense", "relaxed"}
+    with pytest.raises(InputError, match="allowed values are tense, relaxed"):
+        driver_mode("sleepy")

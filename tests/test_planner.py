@@ -1,0 +1,66 @@
+"""Motion planner: IK puts the hands on the rim; splines give consistent derivatives."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from humads_pin.dynamics import ArmWheelPlant
+from humads_pin.planner import MarkerIK, PlannerParams
+
+
+def test_grid_and_interpolated_postures_put_hands_on_rim(driver_model, posture_table):
+    plant = ArmWheelPlant(driver_model)
+    ik = MarkerIK(plant, PlannerParams())
+    # Off-grid points (between nodes) test the interpolation, not just the IK.
+    angles = np.linspace(posture_table.grid_rad[0] + 1e-3, posture_table.grid_rad[-1] - 1e-3, 157)
+    worst = max(ik.hand_errors_m(np.r_[posture_table.evaluate(a)[0], a]).max() for a in angles)
+    # Stated tolerance: 1 mm (a 5 N standing grip force at 5 kN/m).
+    assert worst < 1e-3
+    assert posture_table.max_hand_error_m < 1e-3
+
+
+def test_derivatives_match_finite_differences(posture_table):
+    h = 1e-6
+    for a in (-1.2, -0.3, 0.0123, 0.7):
+        q, dq, ddq = posture_table.evaluate(a)
+        qp, dqp, _ = posture_table.evaluate(a + h)
+        qm, dqm, _ = posture_table.evaluate(a - h)
+        np.testing.assert_allclose(dq, (qp - qm) / (2 * h), atol=1e-6)
+        np.testing.assert_allclose(ddq, (dqp - dqm) / (2 * h), atol=1e-4)
+
+
+def test_chain_rule(posture_table):
+    q, dq, ddq = posture_table.evaluate(0.2)
+    qd, vd, ad = posture_table.desired(0.2, 0.5, -1.0)
+    np.testing.assert_allclose(qd, q)
+    np.testing.assert_allclose(vd, 0.5 * dq)
+    np.testing.assert_allclose(ad, 0.25 * ddq - dq)
+
+
+def test_mirror_symmetry(posture_table, driver_model):
+    """The body is left-right symmetric: right arm at +delta = left arm at -delta."""
+    plant = ArmWheelPlant(driver_model)
+    names = plant.arm_joint_names
+    for a in (0.0, 0.4, 1.0):
+        qp, qm = posture_table.evaluate(a)[0], posture_table.evaluate(-a)[0]
+        for i, n in enumerate(names):
+            if n.startswith("r_"):
+                j = names.index("l_" + n[2:])
+                assert qp[i] == pytest.approx(qm[j], abs=1e-6)
+
+
+def test_postures_within_joint_limits(driver_model, posture_table):
+    lo = driver_model.lowerPositionLimit[:-1]
+    hi = driver_model.upperPositionLimit[:-1]
+    assert (posture_table.q_table >= lo).all() and (posture_table.q_table <= hi).all()
+
+
+def test_nominal_posture_is_a_driving_posture(driver_model, posture_table):
+    """Elbow included angle near 120 deg, shoulders flexed forward (ergonomics surveys)."""
+    plant = ArmWheelPlant(driver_model)
+    q = dict(zip(plant.arm_joint_names, posture_table.q_nominal, strict=True))
+    assert 100 < 180 - math.degrees(q["r_elbow_flexion"]) < 140
+    assert 15 < math.degrees(q["r_shoulder_flexion"]) < 60
