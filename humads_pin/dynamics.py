@@ -120,7 +120,7 @@ class ArmWheelPlant:
 
     def __init__(self, model: pin.Model, grip: GripParams | None = None,
                  column: ColumnParams | None = None, dt_s: float = DEFAULT_DT_S,
-                 grip_scheme: str = "imex") -> None:
+                 grip_scheme: str = "imex", hands_on: bool = True) -> None:
         self.model = model
         self.data = model.createData()
         self.grip = grip or GripParams()
@@ -130,6 +130,8 @@ class ArmWheelPlant:
             raise InputError(f"grip scheme {grip_scheme!r} is unknown: allowed values are "
                              f"{', '.join(GRIP_SCHEMES)}")
         self.grip_scheme = grip_scheme
+        #: False detaches the hands from the rim (no grip forces): the hands-off ADS-only mode.
+        self.hands_on = hands_on
         self._implicit_c, self._implicit_k = GRIP_SCHEMES[grip_scheme]
         if model.nq != model.nv:
             raise InputError("the driver model must have one coordinate per joint (revolute only)")
@@ -193,6 +195,8 @@ class ArmWheelPlant:
         self.mass_matrix[:] = np.triu(m) + np.triu(m, 1).T
         self.nle[:] = data.nle
         k, c = self.grip.stiffness_n_per_m, self.grip.damping_ns_per_m
+        if not self.hands_on:
+            k = c = 0.0
         f = self.grip_gen_force
         f[:] = 0.0
         jtj = self._jtj
@@ -233,6 +237,8 @@ class ArmWheelPlant:
         tau[self.wheel_idx] = wheel_torque_nm + self.column_torque_nm
         rhs = tau - self.nle + self.grip_gen_force
         k, c = self.grip.stiffness_n_per_m, self.grip.damping_ns_per_m
+        if not self.hands_on:
+            k = c = 0.0
         w = (dt * c if self._implicit_c else 0.0) + (dt * dt * k if self._implicit_k else 0.0)
         if self._implicit_k:
             rhs -= dt * k * (self._jtj @ self.v)

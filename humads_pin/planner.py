@@ -192,6 +192,11 @@ class PostureTable:
         ddq = 6.0 * c3 * x + 2.0 * c2
         return q, dq, ddq
 
+    def clamp(self, delta_rad: float) -> float:
+        """The steering angle limited to the table: the reach of hands that stay on the rim."""
+        lo, hi = self._x0, self._x0 + self._nint * self._h
+        return lo if delta_rad < lo else (hi if delta_rad > hi else delta_rad)
+
     def desired(self, delta_r: float, delta_r_dot: float, delta_r_ddot: float
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q_d, q_d_dot, q_d_ddot for a reference steering angle and its derivatives."""

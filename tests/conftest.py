@@ -26,3 +26,20 @@ def posture_table(driver_model):
 @pytest.fixture(scope="session")
 def validation_table(validation_model):
     return PostureTable(ArmWheelPlant(validation_model, column=FREE_COLUMN))
+
+
+@pytest.fixture(scope="session")
+def default_scenario():
+    from humads_pin.scenario import load_scenario
+
+    return load_scenario()
+
+
+@pytest.fixture(scope="session")
+def study(default_scenario):
+    """The paper's 9-run study on the default scenario, run once per test session."""
+    from humads_pin.overtake import plan_runs, run_study
+
+    pairs = plan_runs(["mc", "no_conflict", "conflict1", "conflict2", "ads_only"],
+                      ["tense", "relaxed"])
+    return {(r.condition, r.mode): r for r in run_study(default_scenario, pairs, progress=False)}

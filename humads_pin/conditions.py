@@ -1,0 +1,62 @@
+"""Shared-control conditions of the overtaking study (paper section IV.C), as a registry.
+
+Each condition says whether the driver's hands are on the wheel, whether the ADS acts, which
+reasoning parameters the ADS uses and which path it wants.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from humads_pin.errors import InputError
+
+if TYPE_CHECKING:
+    from humads_pin.reasoning import ReasoningParams
+    from humads_pin.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Condition:
+    name: str
+    label: str
+    description: str
+    driver_on_wheel: bool
+    ads_active: bool
+    #: ADS reasoning parameters, from the scenario.
+    ads_reasoning: Callable[[Scenario], ReasoningParams]
+    #: True: the ADS keeps the lane it starts in (Conflict-I); False: it follows the reference.
+    ads_keeps_lane: bool = False
+
+
+def _driver(s: Scenario) -> ReasoningParams:
+    return s.driver
+
+
+def _conflict2(s: Scenario) -> ReasoningParams:
+    return s.ads.conflict2_reasoning
+
+
+CONDITIONS: dict[str, Condition] = {c.name: c for c in (
+    Condition("mc", "MC", "manual control, no ADS (SAE level 0)", True, False, _driver),
+    Condition("no_conflict", "No Conflict", "ADS with the driver's path and reasoning", True,
+              True, _driver),
+    Condition("conflict1", "Conflict-I", "ADS keeps the current lane while the driver overtakes",
+              True, True, _driver, ads_keeps_lane=True),
+    Condition("conflict2", "Conflict-II", "ADS overtakes too, with h = 1.5 rad/m, tau_sw = 0.05 s",
+              True, True, _conflict2),
+    Condition("ads_only", "ADS only", "hands off, the ADS drives (verification mode)", False,
+              True, _driver),
+)}
+
+#: The paper's Table III conditions, in its column order.
+STUDY_CONDITIONS = ("mc", "no_conflict", "conflict1", "conflict2")
+
+
+def condition(name: str) -> Condition:
+    try:
+        return CONDITIONS[name]
+    except KeyError:
+        raise InputError(f"condition {name!r} is unknown: allowed values are "
+                         f"{', '.join(CONDITIONS)}") from None

@@ -1,0 +1,63 @@
+"""Tables of the overtaking study: Table III and the peak lateral errors, beside the paper's."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from humads_pin.closed_loop import RunResult
+from humads_pin.conditions import CONDITIONS, STUDY_CONDITIONS
+from humads_pin.metrics import (
+    PAPER_PEAK_LATERAL_ERROR_M,
+    PAPER_TABLE3,
+    TABLE3_ROWS,
+    descending_ranks,
+)
+
+MODES = ("tense", "relaxed")
+
+
+def _cell(v: float) -> str:
+    return "n/a" if not math.isfinite(v) else (f"{v:.1f}" if abs(v) < 100 else f"{v:.0f}")
+
+
+def table3_markdown(runs: Sequence[RunResult]) -> str:
+    """Table III: ours (rank) over the paper's (rank), for the columns that were run."""
+    by = {(r.condition, r.mode): r for r in runs}
+    cols = [(c, m) for c in STUDY_CONDITIONS for m in MODES if (c, m) in by]
+    if not cols:
+        return "No driver-on-wheel runs: Table III needs at least one of " \
+               f"{', '.join(STUDY_CONDITIONS)}.\n"
+    head = "| joint | indicator | " + " | ".join(
+        f"{CONDITIONS[c].label} {m}" for c, m in cols) + " |"
+    lines = [
+        "Control workload over the 20 s analysis window. Each cell: **humads-pin** (rank) / "
+        "paper (rank); ranks descending within the columns shown.",
+        "",
+        head,
+        "|" + "---|" * (len(cols) + 2),
+    ]
+    for key, joint, label, unit in TABLE3_ROWS:
+        ours = [float(by[c].metrics[key]) for c in cols]
+        paper = [float(PAPER_TABLE3[key][c]) for c in cols]
+        ro, rp = descending_ranks(ours), descending_ranks(paper)
+        cells = [f"**{_cell(o)}** ({a}) / {_cell(p)} ({b})"
+                 for o, a, p, b in zip(ours, ro, paper, rp, strict=True)]
+        lines.append(f"| {joint} | {label} [{unit}] | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def lateral_error_markdown(runs: Sequence[RunResult]) -> str:
+    lines = ["| condition | mode | peak lateral error, humads-pin [m] | paper [m] | "
+             "peak T_ADS [N m] | ADS saturated | peak T_hm [N m] | peak right-hand force [N] |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in runs:
+        key = (r.condition, "-" if r.mode == "hands_off" else r.mode)
+        paper = PAPER_PEAK_LATERAL_ERROR_M.get(key)
+        m = r.metrics
+        lines.append(
+            f"| {CONDITIONS[r.condition].label} | {r.mode} | {m['peak_lateral_error_m']:.3f} | "
+            f"{'-' if paper is None else f'{paper:.2f}'} | {m['peak_ads_torque_nm']:.2f} | "
+            f"{'yes' if m['ads_saturated'] else 'no'} | {m['peak_driver_torque_nm']:.2f} | "
+            f"{m['peak_right_hand_force_n']:.1f} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,194 @@
+"""Overtaking scenario: every parameter of a run, read from TOML and checked at the boundary.
+
+A scenario file has one table per parameter set (``[timing]``, ``[reference]``, ``[driver]``,
+``[ads]``, ``[ads.conflict2_reasoning]``, ``[vehicle]``, ``[column]``, ``[grip]``,
+``[simulation]``); missing keys take the dataclass defaults, whose sources are in their
+docstrings. Unknown keys, wrong types and non-finite numbers are rejected with one line naming
+the file, the key and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from humads_pin.ads import AdsParams
+from humads_pin.dynamics import DEFAULT_DT_S, ColumnParams, GripParams, check_dt
+from humads_pin.errors import InputError, check_positive
+from humads_pin.reasoning import ReasoningParams
+from humads_pin.reference import (
+    ANALYSIS_END_S,
+    ANALYSIS_START_S,
+    SIM_START_S,
+    ReferenceTrace,
+    SyntheticOvertakeParams,
+    load_reference_csv,
+    synthetic_overtake,
+)
+from humads_pin.resources import data_dir
+from humads_pin.vehicle import VehicleParams
+
+
+@dataclass(frozen=True)
+class TimingParams:
+    """Run timing in reference-data time (PAPER section IV.B)."""
+
+    #: The run starts at this time of the reference data [s].
+    sim_start_s: float = SIM_START_S
+    #: Settling time excluded from the metrics [s].
+    settle_s: float = ANALYSIS_START_S - SIM_START_S
+    #: Analysed duration after settling [s].
+    analysis_s: float = ANALYSIS_END_S - ANALYSIS_START_S
+
+    def __post_init__(self) -> None:
+        check_positive("timing.sim_start_s", self.sim_start_s, allow_zero=True)
+        check_positive("timing.settle_s", self.settle_s, allow_zero=True)
+        check_positive("timing.analysis_s", self.analysis_s)
+
+    @property
+    def duration_s(self) -> float:
+        return self.settle_s + self.analysis_s
+
+
+@dataclass(frozen=True)
+class SimulationParams:
+    #: Physics step [s]; every layer runs at it.
+    dt_s: float = DEFAULT_DT_S
+    #: Half width of the central differences giving the steering reference's rate and
+    #: acceleration for the planner [s]. ESTIMATE: 20 ms smooths the 1 ms sampling of the
+    #: reasoning while adding no lag (the reference is already delayed by tau_sw >= 20 ms).
+    reference_derivative_half_width_s: float = 0.02
+    #: Store every n-th physics step in the result file (metrics use every step).
+    log_every: int = 10
+
+    def __post_init__(self) -> None:
+        check_dt(self.dt_s)
+        check_positive("simulation.reference_derivative_half_width_s",
+                       self.reference_derivative_half_width_s)
+        if not (isinstance(self.log_every, int) and self.log_every >= 1):
+            raise InputError(f"simulation.log_every={self.log_every!r} is invalid: "
+                             "allowed values are integers >= 1")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str = "overtake"
+    timing: TimingParams = field(default_factory=TimingParams)
+    simulation: SimulationParams = field(default_factory=SimulationParams)
+    #: Synthetic reference (ESTIMATE); ignored when ``reference_csv`` is set.
+    reference: SyntheticOvertakeParams = field(default_factory=SyntheticOvertakeParams)
+    #: A recorded trace (time_s, speed_mps, lateral_m) to use instead of the synthetic one.
+    reference_csv: str = ""
+    #: The driver's task reasoning (PAPER Table II).
+    driver: ReasoningParams = field(default_factory=ReasoningParams)
+    ads: AdsParams = field(default_factory=AdsParams)
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    column: ColumnParams = field(default_factory=ColumnParams)
+    grip: GripParams = field(default_factory=GripParams)
+    #: Where the file came from (not a parameter).
+    source: str = field(default="<defaults>", compare=False)
+
+    def reference_trace(self) -> ReferenceTrace:
+        """The reference, long enough for the run plus the driver's gaze time."""
+        need = self.timing.duration_s + max(self.driver.gaze_time_s,
+                                            self.ads.conflict2_reasoning.gaze_time_s)
+        if self.reference_csv:
+            trace = load_reference_csv(self.reference_csv, min_span_s=need)
+        else:
+            trace = synthetic_overtake(self.reference)
+        end = self.timing.sim_start_s + need
+        if trace.t_start_s > self.timing.sim_start_s or trace.t_end_s < end:
+            raise InputError(f"reference covers [{trace.t_start_s:g}, {trace.t_end_s:g}] s but the "
+                             f"run needs [{self.timing.sim_start_s:g}, {end:g}] s")
+        return trace
+
+
+def _type_name(tp: Any) -> str:
+    return getattr(tp, "__name__", str(tp))
+
+
+def _convert(value: Any, tp: Any, where: str) -> Any:
+    """Check/convert one TOML value against a dataclass field type."""
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise InputError(f"{where} must be a table of {_type_name(tp)} fields")
+        return from_mapping(tp, value, where)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"{where}={value!r} is invalid: allowed values are numbers")
+        if not math.isfinite(float(value)):
+            raise InputError(f"{where}={value!r} is invalid: allowed values are finite numbers")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InputError(f"{where}={value!r} is invalid: allowed values are integers")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise InputError(f"{where}={value!r} is invalid: allowed values are strings")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise InputError(f"{where}={value!r} is invalid: allowed values are true/false")
+        return value
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, list) or len(value) != len(args):
+            raise InputError(f"{where}={value!r} is invalid: allowed values are lists of "
+                             f"{len(args)} numbers")
+        return tuple(_convert(v, a, f"{where}[{i}]") for i, (v, a) in
+                     enumerate(zip(value, args, strict=True)))
+    if origin in (typing.Union, types.UnionType):
+        for a in typing.get_args(tp):
+            try:
+                return _convert(value, a, where)
+            except InputError:
+                continue
+        raise InputError(f"{where}={value!r} is invalid for type {tp}")
+    return value
+
+
+def from_mapping(cls: type, data: dict[str, Any], where: str) -> Any:
+    """Build dataclass ``cls`` from ``data``, rejecting unknown keys with a suggestion."""
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls) if f.init and f.name != "source"]
+    kwargs = {}
+    for key, value in data.items():
+        if key not in names:
+            close = difflib.get_close_matches(key, names, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise InputError(f"{where}: unknown key {key!r}{hint}; valid keys: {', '.join(names)}")
+        kwargs[key] = _convert(value, hints[key], f"{where}.{key}" if where else key)
+    try:
+        return cls(**kwargs)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+
+
+def default_scenario_path() -> Path:
+    return data_dir("scenarios") / "overtake.toml"
+
+
+def load_scenario(path: str | Path | None = None) -> Scenario:
+    """Read a scenario TOML (default: the bundled ``scenarios/overtake.toml``)."""
+    p = Path(path) if path is not None else default_scenario_path()
+    try:
+        raw = tomllib.loads(p.read_text())
+    except FileNotFoundError:
+        raise InputError(f"scenario file {str(p)!r} not found") from None
+    except OSError as exc:
+        raise InputError(f"scenario file {str(p)!r} cannot be read: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"scenario file {str(p)!r} is not valid TOML: {exc}") from None
+    sc = from_mapping(Scenario, raw, str(p))
+    if sc.reference_csv and not Path(sc.reference_csv).is_absolute():
+        sc = dataclasses.replace(sc, reference_csv=str(p.parent / sc.reference_csv))
+    return dataclasses.replace(sc, source=str(p))

@@ -1,0 +1,54 @@
+"""``python -m humads_pin.overtake``: JSON output, result files, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "humads_pin.overtake", *args],
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_conflict2_json_both_modes(tmp_path):
+    res = _run("--condition", "conflict2", "--json", "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert [r["mode"] for r in out["runs"]] == ["tense", "relaxed"]
+    for r in out["runs"]:
+        for key in ("peak_lateral_error_m", "peak_ads_torque_nm", "ads_saturated",
+                    "peak_driver_torque_nm", "peak_right_hand_force_n",
+                    "right_shoulder_actuation_effort_nms", "right_shoulder_control_stress_nm",
+                    "right_shoulder_control_load_nms", "right_elbow_control_load_nms",
+                    "sim_time_s", "wall_time_s"):
+            assert key in r
+        assert r["sim_time_s"] == pytest.approx(22.0)
+    import h5py
+
+    with h5py.File(tmp_path / "overtake.h5") as f:
+        g = f["runs/conflict2__tense"]
+        assert g["signals/ads_torque"].attrs["unit"] == "N m"
+        assert g["metrics"].attrs["peak_lateral_error_m"] == pytest.approx(
+            out["runs"][0]["peak_lateral_error_m"])
+        assert "scenario" in json.loads(f.attrs["parameters"])
+    assert (tmp_path / "table3.md").is_file()
+    assert (tmp_path / "fig09_ads_torque.png").is_file()
+
+
+@pytest.mark.parametrize(("args", "fragment"), [
+    (["--condition", "conflict3"], "'conflict3' is not one of"),
+    (["--mode", "sleepy"], "'sleepy' is not one of"),
+    (["--dt", "-1"], "dt=-1.0 s is invalid"),
+    (["--scenario", "/nonexistent/s.toml"], "not found"),
+    (["--reference-csv", "/nonexistent/r.csv"], "r.csv"),
+])
+def test_bad_input(args, fragment, tmp_path):
+    res = _run(*args, "--out", str(tmp_path / "o"))
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0], res.stderr
+    assert not (tmp_path / "o").exists()

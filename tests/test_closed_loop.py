@@ -1,0 +1,56 @@
+"""Closed loop: determinism, settling, hands-off physics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from humads_pin.closed_loop import simulate
+from humads_pin.conditions import CONDITIONS
+from humads_pin.controller import TENSE
+from humads_pin.metrics import compute_metrics
+
+
+def test_deterministic(default_scenario, study):
+    again = simulate(default_scenario, CONDITIONS["conflict2"], TENSE)
+    assert compute_metrics(again) == study[("conflict2", "tense")].metrics
+
+
+def test_settled_before_the_analysis_window(study):
+    """The 2 s settling window exists for start-up transients; ours start settled."""
+    for r in study.values():
+        s = r.signals
+        early = s["time"] < r.scenario.timing.settle_s
+        assert np.abs(s["y"][early] - s["y_ref"][early]).max() < 0.01
+        assert np.abs(s["steering_angle"][early]).max() < 0.01
+
+
+def test_hands_off_wheel_balances_ads_against_column(study):
+    """Hands off: in quasi-steady state T_ADS balances the column, so the wheel angle is
+    K_GADS / (K_GADS + K_sw) of the ADS reference while the actuator is unsaturated."""
+    r = study[("ads_only", "hands_off")]
+    s, sc = r.signals, r.scenario
+    k_ads, k_sw = sc.ads.gain_nm_per_rad, sc.column.stiffness_nm_per_rad
+    # Pick the instant of the largest reference (slowly varying there).
+    i = int(np.argmax(np.abs(s["steering_ref_ads"])))
+    ratio = s["steering_angle"][i] / s["steering_ref_ads"][i]
+    assert ratio == pytest.approx(k_ads / (k_ads + k_sw), rel=0.05)
+    assert np.abs(s["driver_torque"]).max() == 0.0
+
+
+def test_torque_balance_of_the_wheel(study):
+    """Wheel equation: J dd(delta) = T_hm + T_ADS + T_column, from logged signals."""
+    r = study[("conflict1", "tense")]
+    s = r.signals
+    dt = r.dt_s
+    from humads_pin.dynamics import ArmWheelPlant, load_model
+
+    j = ArmWheelPlant(load_model()).wheel_inertia_kgm2
+    acc = np.diff(s["steering_angle"], 2) / dt**2  # central difference at samples 1..n-2
+    # Semi-implicit Euler: delta[k+1] - 2 delta[k] + delta[k-1] = dt^2 acc[k] with the torques
+    # of step k, so compare with the torques at the middle sample.
+    total = (s["driver_torque"] + s["ads_torque"] + s["column_torque"])[1:-1]
+    # The torques nearly cancel (the wheel is light): compare with the size of the terms.
+    # The implicit grip damping acts on v+ rather than v, hence a small, not a zero, residual.
+    scale = np.abs(s["driver_torque"]).max()
+    assert np.abs(j * acc - total).max() < 0.01 * scale
