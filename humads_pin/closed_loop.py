@@ -55,6 +55,10 @@ SIGNALS: dict[str, tuple[str, str]] = {
 HANDS_OFF_MODE = "hands_off"
 
 
+#: Signals of the outer loop (reasoning, vehicle), sampled at the outer rate and held.
+OUTER_SIGNALS = ("x", "y", "y_ref", "speed", "speed_ref", "psi", "yaw_rate", "pedal")
+
+
 @dataclass
 class RunResult:
     condition: str
@@ -74,14 +78,40 @@ class RunResult:
         return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
 
 
+class GridSampled:
+    """A function of time tabulated on the outer-loop grid t0 + i dt; exact on grid points.
+
+    The reasoning layers ask for the reference only at grid times (and T_p ahead, a whole number
+    of outer steps for the shipped parameters), so one vectorised spline evaluation replaces
+    thousands of scalar ones. Off-grid times fall back to the function itself.
+    """
+
+    __slots__ = ("_f", "_inv_dt", "_t0", "_values")
+
+    def __init__(self, f, t0_s: float, dt_s: float, t1_s: float) -> None:
+        n = int(math.floor((t1_s - t0_s) / dt_s + 1e-9)) + 1
+        self._values = np.asarray(f(t0_s + dt_s * np.arange(n)), dtype=float).tolist()
+        self._f, self._t0, self._inv_dt = f, t0_s, 1.0 / dt_s
+
+    def __call__(self, t: float) -> float:
+        u = (t - self._t0) * self._inv_dt
+        i = round(u)
+        if abs(u - i) < 1e-6 and 0 <= i < len(self._values):
+            return self._values[i]
+        return float(self._f(t))
+
+
 class Models:
     """The expensive, reusable parts of a run: the Pinocchio model and the posture table."""
 
     def __init__(self, scenario: Scenario) -> None:
         self.model = load_model("driver_wheel.urdf")
-        plant = ArmWheelPlant(self.model, scenario.grip, scenario.column,
-                              scenario.simulation.dt_s)
+        sim = scenario.simulation
+        plant = ArmWheelPlant(self.model, scenario.grip, scenario.column, sim.dt_s,
+                              grip_scheme=sim.grip_scheme)
         self.table = PostureTable(plant)
+        plant.set_state(np.r_[self.table.q_nominal, 0.0])
+        plant.check_step_stable()
 
 
 def simulate(scenario: Scenario, cond: Condition, gains: DriverGains,
@@ -94,73 +124,112 @@ def simulate(scenario: Scenario, cond: Condition, gains: DriverGains,
     n = round(scenario.timing.duration_s / dt) + 1
     trace = scenario.reference_trace()
     plant = ArmWheelPlant(models.model, scenario.grip, scenario.column, dt,
-                          hands_on=cond.driver_on_wheel)
+                          grip_scheme=sim.grip_scheme, hands_on=cond.driver_on_wheel)
     table = models.table
     plant.set_state(np.r_[table.q_nominal, 0.0])
     ctrl = MotionController(plant, gains)
     vehicle = Vehicle(scenario.vehicle, speed_mps=trace.speed(t0), x_m=trace.position(t0),
                       y_m=trace.lateral(t0))
-    driver = TaskReasoning(scenario.driver, dt, trace.lateral, trace.position, trace.speed)
+    every = sim.outer_every
+    dt_out = dt * every
+    t_end = t0 + scenario.timing.duration_s + dt_out
+    lat, pos, spd = (GridSampled(f, t0, dt_out, min(trace.t_end_s, t_end + 1.0))
+                     for f in (trace.lateral, trace.position, trace.speed))
+    driver = TaskReasoning(scenario.driver, dt_out, lat, pos, spd)
     y_lane = trace.lateral(t0)
-    ads_path = (lambda _t: y_lane) if cond.ads_keeps_lane else trace.lateral
-    ads_reason = TaskReasoning(cond.ads_reasoning(scenario), dt, ads_path, trace.position,
-                               trace.speed)
+    ads_path = (lambda _t: y_lane) if cond.ads_keeps_lane else lat
+    ads_params = cond.ads_reasoning(scenario)
+    # An ADS with the driver's reasoning and path computes exactly the driver's references:
+    # share the object instead of running the same arithmetic twice.
+    shared = ads_params == scenario.driver and not cond.ads_keeps_lane
+    ads_reason = driver if shared else TaskReasoning(ads_params, dt_out, ads_path, pos, spd)
     actuator = SteeringActuator(scenario.ads)
     hw = sim.reference_derivative_half_width_s
 
-    log = {k: np.zeros((n, 3) if k.endswith("_world") else
-                       (n, plant.n_arm) if k.startswith("joint_") else n) for k in SIGNALS}
+    # Physics-rate signals are logged every step; outer-loop ones once per outer step and
+    # expanded (held) at the end.
+    n_out = (n - 1) // every + 1
+    log = {k: np.zeros((n, 8) if k.startswith("joint_") else n)
+           for k in SIGNALS if k not in OUTER_SIGNALS and not k.endswith("_world")}
+    out = {k: np.zeros(n_out) for k in OUTER_SIGNALS}
+    hand_log = np.zeros((n, 6))
     nominal = plant_nominal_torque(plant, table)
     zero = np.zeros(plant.n_arm)
     q_nom = table.q_nominal
     na = plant.n_arm
-    lg_t, lg_x, lg_y, lg_yr = log["time"], log["x"], log["y"], log["y_ref"]
-    lg_v, lg_vr, lg_psi, lg_r = log["speed"], log["speed_ref"], log["psi"], log["yaw_rate"]
-    lg_ped, lg_d, lg_dr, lg_da = (log["pedal"], log["steering_angle"],
-                                  log["steering_ref_driver"], log["steering_ref_ads"])
+    lo_x, lo_y, lo_yr, lo_v = out["x"], out["y"], out["y_ref"], out["speed"]
+    lo_vr, lo_psi, lo_r, lo_ped = out["speed_ref"], out["psi"], out["yaw_rate"], out["pedal"]
+    lg_d, lg_dr, lg_da = log["steering_angle"], log["steering_ref_driver"], log["steering_ref_ads"]
     lg_ta, lg_thm, lg_tc = log["ads_torque"], log["driver_torque"], log["column_torque"]
-    lg_fr, lg_fl = log["right_hand_force_world"], log["left_hand_force_world"]
     lg_tau, lg_q, lg_qd = log["joint_torque"], log["joint_angle"], log["joint_angle_desired"]
-    fr_row, fl_row = 0, 1  # HAND_FRAMES order: right, left
+    hands_on, ads_on = cond.driver_on_wheel, cond.ads_active
+    hand_f = plant.hand_force_world  # a live view, refreshed by compute()
+    lo_reach, hi_reach = table.grid_rad[0], table.grid_rad[-1]
 
+    compute, advance, torque, desired = plant.compute, plant.advance, ctrl.torque, table.desired
+    driver_update, q_arr = driver.update, plant.q
     wall0 = time.perf_counter()
+    delta_sum = 0.0
     for k in range(n):
-        t = t0 + k * dt
-        plant.compute()
-        vx, vy, vpsi, vbeta = vehicle.x_m, vehicle.y_m, vehicle.psi_rad, vehicle.beta_rad
-        vv = vehicle.speed_mps
-        pedal, _ = driver.update(t, vx, vy, vpsi, vbeta, vv)
-        ads_pedal, d_ads = ads_reason.update(t, vx, vy, vpsi, vbeta, vv)
-        delta = plant.q[-1]
-        if cond.driver_on_wheel:
-            d_r, d_r_dot, d_r_ddot = driver.steering_reference_derivatives(hw)
-            d_reach = table.clamp(d_r)
-            if d_reach != d_r:
+        compute()
+        delta = q_arr[-1]
+        if k % every == 0:
+            # Outer loop (reasoning and vehicle) at dt * outer_every, docs/performance.md.
+            t = t0 + k * dt
+            vx, vy, vpsi, vbeta = vehicle.x_m, vehicle.y_m, vehicle.psi_rad, vehicle.beta_rad
+            vv = vehicle.speed_mps
+            pedal, _ = driver_update(t, vx, vy, vpsi, vbeta, vv)
+            r0, r1, r2 = driver.steering_reference_derivatives(hw)
+            if shared:
+                a0, a1, a2 = r0, r1, r2
+            elif ads_on:
+                ads_pedal, _ = ads_reason.update(t, vx, vy, vpsi, vbeta, vv)
+                if not hands_on:
+                    pedal = ads_pedal
+                a0, a1, a2 = ads_reason.steering_reference_derivatives(hw)
+            else:
+                a0 = a1 = a2 = 0.0
+            j = k // every
+            lo_x[j], lo_y[j], lo_yr[j], lo_v[j] = vx, vy, lat(t), vv
+            lo_vr[j], lo_psi[j], lo_r[j] = spd(t), vpsi, vehicle.yaw_rate_radps
+            lo_ped[j] = pedal
+            k_out = k
+        # Between outer samples the references continue along their Taylor expansions.
+        s_ = (k - k_out) * dt
+        d_ads = a0 + s_ * (a1 + 0.5 * s_ * a2)
+        if hands_on:
+            d_r, d_r_dot, d_r_ddot = r0 + s_ * (r1 + 0.5 * s_ * r2), r1 + s_ * r2, r2
+            if not lo_reach <= d_r <= hi_reach:
                 # Beyond the hands' reach the reference is held at the limit (docs/model.md).
-                d_r, d_r_dot, d_r_ddot = d_reach, 0.0, 0.0
-            q_d, v_d, a_d = table.desired(d_r, d_r_dot, d_r_ddot)
-            tau = ctrl.torque(q_d, v_d, a_d, d_r)
+                d_r, d_r_dot, d_r_ddot = table.clamp(d_r), 0.0, 0.0
+            q_d, v_d, a_d = desired(d_r, d_r_dot, d_r_ddot)
+            tau = torque(q_d, v_d, a_d, d_r)
         else:
-            d_r = driver.delta_sw_r_rad
+            d_r = r0
             q_d = q_nom
-            tau = ctrl.torque(q_nom, zero, zero, 0.0)
-            pedal = ads_pedal
-        t_ads = actuator.torque(delta, d_ads) if cond.ads_active else 0.0
+            tau = torque(q_nom, zero, zero, 0.0)
+        t_ads = actuator.torque(delta, d_ads) if ads_on else 0.0
 
-        lg_t[k] = t - t0
-        lg_x[k], lg_y[k], lg_yr[k] = vx, vy, trace.lateral(t)
-        lg_v[k], lg_vr[k], lg_psi[k], lg_r[k] = vv, trace.speed(t), vpsi, vehicle.yaw_rate_radps
-        lg_ped[k], lg_d[k], lg_dr[k], lg_da[k] = pedal, delta, d_r, d_ads
-        lg_ta[k], lg_thm[k], lg_tc[k] = t_ads, plant.hand_torque_on_wheel_nm, \
-            plant.column_torque_nm
-        lg_fr[k] = plant.gs.force_on_hand_world[fr_row]
-        lg_fl[k] = plant.gs.force_on_hand_world[fl_row]
-        lg_tau[k], lg_q[k], lg_qd[k] = tau, plant.q[:na], q_d
+        lg_d[k], lg_dr[k], lg_da[k] = delta, d_r, d_ads
+        lg_ta[k], lg_thm[k] = t_ads, plant.hand_torque_on_wheel_nm
+        lg_tc[k] = plant.column_torque_nm
+        hand_log[k] = hand_f
+        lg_tau[k], lg_q[k], lg_qd[k] = tau, q_arr[:na], q_d
 
         if k == n - 1:
             break
-        plant.advance(tau, t_ads)
-        vehicle.step(dt, delta, pedal)
+        advance(tau, t_ads)
+        # The vehicle sees the wheel angle averaged over its step (trapezoidal in each physics
+        # step: a left-point hold would delay the steering by dt/2).
+        delta_sum += 0.5 * (delta + q_arr[-1])
+        if (k + 1) % every == 0:
+            vehicle.step(dt_out, delta_sum / every, pedal)
+            delta_sum = 0.0
+    log["time"][:] = np.arange(n) * dt
+    for key, arr in out.items():
+        log[key] = np.repeat(arr, every)[:n]
+    log["right_hand_force_world"] = hand_log[:, 0:3]
+    log["left_hand_force_world"] = hand_log[:, 3:6]
     wall = time.perf_counter() - wall0
     mode = gains.name if cond.driver_on_wheel else HANDS_OFF_MODE
     return RunResult(cond.name, mode, scenario, plant.arm_joint_names, nominal, log, dt,

@@ -60,23 +60,38 @@ class MotionController:
         self.gains = gains
         n = plant.n_arm
         self.a_q = np.zeros(n)
-        #: Desired rim force of each hand [N], world frame (eq. 6 along the rim tangent).
-        self.rim_force_desired_world = np.zeros((2, 3))
+        self._err = 0.0
+        self._tmp6 = np.zeros(6)
+        self._tmp_n = np.zeros(n)
+        # Live views into the plant's Jacobians (refreshed in place by plant.compute()).
+        self._rim_tangent_col = plant.rim_jacobians[:, plant.wheel_idx]
+        self._hand_jac_arm = plant.hand_jacobians_arm
 
     def torque(self, q_d: np.ndarray, v_d: np.ndarray, a_d: np.ndarray,
                delta_sw_r_rad: float) -> np.ndarray:
         """Joint torques [N m] for the arm joints at the plant's current, computed state."""
         p, g = self.plant, self.gains
-        n = p.n_arm
-        q, v = p.q[:n], p.v[:n]
-        a = a_d - g.kd_per_s * (v - v_d) - g.kp_per_s2 * (q - q_d)
+        a = self.a_q
+        # a = a_d - K_D (v - v_d) - K_P (q - q_d), without temporaries where it is cheap.
+        np.subtract(p.v_arm, v_d, out=a)
+        a *= -g.kd_per_s
+        a += a_d
+        a -= g.kp_per_s2 * (p.q_arm - q_d)
         if g.kf != 0.0:
-            gs = p.gs
-            err = g.kgs_n_per_rad * (p.steering_angle_rad - delta_sw_r_rad)
-            for h in range(2):
-                fd = -err * gs.rim_tangent_world[h]
-                self.rim_force_desired_world[h] = fd
-                f_rc = -gs.force_on_hand_world[h]
-                a -= g.kf * (gs.hand_jac[h][:, :n].T @ (f_rc - fd))
-        self.a_q[:] = a
-        return p.mass_matrix[:n, :n] @ a + p.nle[:n]
+            # F_rc^d = -K_GS (delta - delta_r) t, with t = (d p_rim / d delta) / r per hand;
+            # a -= K_F J_b^T (F_rc - F_rc^d), F_rc = -(force of the rim on the hand).
+            self._err = err = g.kgs_n_per_rad * (p.q[p.wheel_idx] - delta_sw_r_rad)
+            t6 = self._tmp6
+            np.multiply(self._rim_tangent_col, -err / p.rim_radius_m, out=t6)
+            t6 += p.hand_force_world
+            if g.kf != 1.0:
+                t6 *= g.kf
+            np.dot(t6, self._hand_jac_arm, out=self._tmp_n)
+            a += self._tmp_n
+        return p.inverse_dynamics(a)
+
+    @property
+    def rim_force_desired_world(self) -> np.ndarray:
+        """Desired rim force of each hand [N], world frame, (2, 3): eq. 6 along the tangent."""
+        t = self._rim_tangent_col / self.plant.rim_radius_m
+        return (-self._err * t).reshape(2, 3)

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv as _dposv
 
 from humads_pin.body import ARM_JOINTS, HAND_FRAMES, RIM_FRAMES, WHEEL_JOINT, urdf_dir
 from humads_pin.errors import InputError, SimulationError, check_positive
@@ -61,13 +62,16 @@ class ColumnParams:
 #: The impedance-validation wheel has no stiffness (paper section III).
 FREE_COLUMN = ColumnParams(0.0, 0.0)
 
-#: Default physics step [s]. 1 ms resolves the grip mode (~8 Hz) and the controller's fastest
-#: closed-loop pole with a wide margin; see docs/performance.md for the convergence study.
+#: Default physics step [s] of the arm-wheel core. 1 ms for the impedance validation (its
+#: almost massless wheel has a 96 Hz grip mode); the overtaking scenario uses 5 ms (see
+#: scenarios/overtake.toml and docs/performance.md for the convergence study).
 DEFAULT_DT_S = 1.0e-3
-#: Upper bound accepted for dt [s]: the explicit controller/force-feedback loop needs dt well
-#: below its fastest time constant (~1/30 s for the tense gains).
-MAX_DT_S = 5.0e-3
+#: Upper bound accepted for dt [s] before the model-specific bound (grip_stable_dt_s) is known.
+MAX_DT_S = 2.0e-2
 
+
+#: Joint speed beyond which a run is declared diverged [rad/s] (human joints peak near 20 rad/s).
+MAX_JOINT_SPEED_RADPS = 100.0
 
 #: Grip integration schemes: name -> (damping implicit, stiffness implicit).
 GRIP_SCHEMES: dict[str, tuple[bool, bool]] = {
@@ -144,18 +148,32 @@ class ArmWheelPlant:
         self.wheel_idx = self.nv - 1
         self.hand_fids = [model.getFrameId(n) for n in HAND_FRAMES]
         self.rim_fids = [model.getFrameId(n) for n in RIM_FRAMES]
+        # State arrays are updated in place, so views into them stay valid.
         self.q = pin.neutral(model)
         self.v = np.zeros(self.nv)
+        self.q_arm, self.v_arm = self.q[: self.nv - 1], self.v[: self.nv - 1]
         self.t_s = 0.0
-        self.gs = GripState(hand_jac=np.zeros((2, 3, self.nv)), rim_jac=np.zeros((2, 3, self.nv)))
+        self._gs = GripState(hand_jac=np.zeros((2, 3, self.nv)),
+                             rim_jac=np.zeros((2, 3, self.nv)))
         self.rim_radius_m = self._rim_radius()
-        # Last computed terms (valid after compute()).
-        self.mass_matrix = np.zeros((self.nv, self.nv))
+        # Last computed terms (valid after compute()); preallocated for the hot loop.
         self.nle = np.zeros(self.nv)
         self.grip_gen_force = np.zeros(self.nv)
         self.column_torque_nm = 0.0
         self.hand_torque_on_wheel_nm = 0.0
-        self._jtj = np.zeros((self.nv, self.nv))
+        self._jh = np.zeros((6, self.nv))
+        #: Stacked hand Jacobians on the arm joints only (a view of the full ones).
+        self.hand_jacobians_arm = self._jh[:, : self.n_arm]
+        self._jr = np.zeros((6, self.nv))
+        self._jrel = np.zeros((6, self.nv))
+        self._dp = np.zeros(6)
+        self._force = np.zeros(6)
+        self._rhs = np.zeros(self.nv)
+        self._a_full = np.zeros(self.nv)
+        self._steps = 0
+        k, c = self.grip.stiffness_n_per_m, self.grip.damping_ns_per_m
+        self._w_grip = ((self.dt_s * c if self._implicit_c else 0.0)
+                        + (self.dt_s**2 * k if self._implicit_k else 0.0))
 
     # -- set-up ---------------------------------------------------------------------------------
     def _rim_radius(self) -> float:
@@ -166,9 +184,10 @@ class ArmWheelPlant:
         return float(np.linalg.norm(self.data.oMf[self.rim_fids[0]].translation - centre))
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None, t_s: float = 0.0) -> None:
-        self.q = np.array(q, dtype=float).copy()
-        self.v = np.zeros(self.nv) if v is None else np.array(v, dtype=float).copy()
+        self.q[:] = q
+        self.v[:] = 0.0 if v is None else v
         self.t_s = float(t_s)
+        self._steps = 0
 
     @property
     def wheel_inertia_kgm2(self) -> float:
@@ -186,45 +205,79 @@ class ArmWheelPlant:
 
     # -- per-step terms -------------------------------------------------------------------------
     def compute(self) -> None:
-        """Rigid-body terms, grip kinematics and forces at the current (q, v)."""
-        model, data, q, v, gs = self.model, self.data, self.q, self.v, self.gs
-        pin.computeAllTerms(model, data, q, v)
-        pin.updateFramePlacements(model, data)
-        m = data.M
-        # computeAllTerms fills the upper triangle only.
-        self.mass_matrix[:] = np.triu(m) + np.triu(m, 1).T
-        self.nle[:] = data.nle
-        k, c = self.grip.stiffness_n_per_m, self.grip.damping_ns_per_m
-        if not self.hands_on:
-            k = c = 0.0
-        f = self.grip_gen_force
-        f[:] = 0.0
-        jtj = self._jtj
-        jtj[:] = 0.0
-        t_hm = 0.0
+        """Rigid-body terms, grip kinematics and forces at the current (q, v).
+
+        The hot loop of every simulation: two Pinocchio passes and a dozen small NumPy
+        operations on preallocated, hand-stacked arrays (rows 0-2 right hand, 3-5 left).
+        """
+        model, data, q, v = self.model, self.data, self.q, self.v
+        pin.crba(model, data, q)  # upper triangle of M
+        pin.computeJointJacobians(model, data, q)
+        self.nle[:] = pin.nonLinearEffects(model, data, q, v)
         lwa = pin.LOCAL_WORLD_ALIGNED
-        for h in range(2):
-            jh = pin.getFrameJacobian(model, data, self.hand_fids[h], lwa)[:3]
-            jr = pin.getFrameJacobian(model, data, self.rim_fids[h], lwa)[:3]
-            gs.hand_jac[h] = jh
-            gs.rim_jac[h] = jr
-            ph = data.oMf[self.hand_fids[h]].translation
-            pr = data.oMf[self.rim_fids[h]].translation
-            gs.hand_pos_world[h] = ph
-            gs.rim_pos_world[h] = pr
-            jrel = jh - jr
-            force = -k * (ph - pr) - c * (jrel @ v)
-            gs.force_on_hand_world[h] = force
-            f += jrel.T @ force
-            jtj += jrel.T @ jrel
-            tangent = jr[:, self.wheel_idx]
-            gs.rim_tangent_world[h] = tangent / self.rim_radius_m
-            # Torque the hand puts on the wheel: the rim receives -force at its grip point.
-            t_hm -= float(tangent @ force)
-        self.hand_torque_on_wheel_nm = t_hm
+        jh, jr, dp = self._jh, self._jr, self._dp
+        hf, rf = self.hand_fids, self.rim_fids
+        upd, jac = pin.updateFramePlacement, pin.getFrameJacobian
+        for h, rows in ((0, slice(0, 3)), (1, slice(3, 6))):
+            # updateFramePlacement returns the frame's world placement (only the 4 we need).
+            np.subtract(upd(model, data, hf[h]).translation,
+                        upd(model, data, rf[h]).translation, out=dp[rows])
+            jh[rows] = jac(model, data, hf[h], lwa)[:3]
+            jr[rows] = jac(model, data, rf[h], lwa)[:3]
+        jrel, force = self._jrel, self._force
+        np.subtract(jh, jr, out=jrel)
+        if self.hands_on:
+            np.multiply(dp, -self.grip.stiffness_n_per_m, out=force)
+            force -= self.grip.damping_ns_per_m * (jrel @ v)
+            np.dot(force, jrel, out=self.grip_gen_force)
+        else:
+            force[:] = 0.0
+            self.grip_gen_force[:] = 0.0
+        # Torque the hands put on the wheel: each rim point receives -force.
+        self.hand_torque_on_wheel_nm = -float(jr[:, self.wheel_idx] @ force)
+        w = self.wheel_idx
         col = self.column
-        self.column_torque_nm = -(col.stiffness_nm_per_rad * q[self.wheel_idx]
-                                  + col.damping_nms_per_rad * v[self.wheel_idx])
+        self.column_torque_nm = -(col.stiffness_nm_per_rad * q[w]
+                                  + col.damping_nms_per_rad * v[w])
+
+    @property
+    def mass_matrix(self) -> np.ndarray:
+        """Full, symmetric joint-space inertia matrix at the last computed state [kg m^2]."""
+        m = self.data.M
+        return np.triu(m) + np.triu(m, 1).T
+
+    @property
+    def gs(self) -> GripState:
+        """Grip quantities of the last computed state, unstacked per hand (for tests, logs)."""
+        g = self._gs
+        for h, rows in ((0, slice(0, 3)), (1, slice(3, 6))):
+            g.hand_jac[h] = self._jh[rows]
+            g.rim_jac[h] = self._jr[rows]
+            g.force_on_hand_world[h] = self._force[rows]
+            g.rim_tangent_world[h] = self._jr[rows, self.wheel_idx] / self.rim_radius_m
+            g.hand_pos_world[h] = self.data.oMf[self.hand_fids[h]].translation
+            g.rim_pos_world[h] = self.data.oMf[self.rim_fids[h]].translation
+        return g
+
+    @property
+    def hand_force_world(self) -> np.ndarray:
+        """Forces of the rim on the hands [N], world frame, stacked (right xyz, left xyz)."""
+        return self._force
+
+    @property
+    def hand_jacobians(self) -> np.ndarray:
+        """Stacked hand point Jacobians (6 x nv), world-aligned, right rows first."""
+        return self._jh
+
+    @property
+    def rim_jacobians(self) -> np.ndarray:
+        """Stacked rim grip-point Jacobians (6 x nv); the wheel column is r times the tangent."""
+        return self._jr
+
+    def inverse_dynamics(self, a_arm: np.ndarray) -> np.ndarray:
+        """tau = M(q) a + C(q, v) + N(q) for the arm joints (RNEA), eq. 3 without contacts."""
+        self._a_full[: self.n_arm] = a_arm
+        return pin.rnea(self.model, self.data, self.q, self.v, self._a_full)[: self.n_arm]
 
     def advance(self, tau_arm_nm: np.ndarray, wheel_torque_nm: float = 0.0) -> None:
         """One step with arm joint torques and an external torque on the wheel (ADS, test input).
@@ -232,28 +285,68 @@ class ArmWheelPlant:
         ``compute()`` must have been called at the current state.
         """
         dt = self.dt_s
-        tau = np.empty(self.nv)
-        tau[: self.n_arm] = tau_arm_nm
-        tau[self.wheel_idx] = wheel_torque_nm + self.column_torque_nm
-        rhs = tau - self.nle + self.grip_gen_force
-        k, c = self.grip.stiffness_n_per_m, self.grip.damping_ns_per_m
-        if not self.hands_on:
-            k = c = 0.0
-        w = (dt * c if self._implicit_c else 0.0) + (dt * dt * k if self._implicit_k else 0.0)
-        if self._implicit_k:
-            rhs -= dt * k * (self._jtj @ self.v)
-        dv = np.linalg.solve(self.mass_matrix + w * self._jtj, dt * rhs)
+        na, w = self.n_arm, self.wheel_idx
+        rhs = self._rhs
+        np.subtract(self.grip_gen_force, self.nle, out=rhs)
+        rhs[:na] += tau_arm_nm
+        rhs[w] += wheel_torque_nm + self.column_torque_nm
+        # Upper triangle of M + w J^T J; LAPACK's Cholesky reads only that triangle.
+        if self.hands_on and self._w_grip > 0.0:
+            jrel = self._jrel
+            a_mat = jrel.T @ jrel
+            if self._implicit_k:
+                rhs -= (dt * self.grip.stiffness_n_per_m) * (a_mat @ self.v)
+            a_mat *= self._w_grip
+            a_mat += self.data.M
+        else:
+            a_mat = self.data.M.copy()
+        rhs *= dt
+        _, dv, info = _dposv(a_mat, rhs, lower=0, overwrite_a=1, overwrite_b=1)
+        if info != 0:
+            raise SimulationError(f"singular step matrix at t={self.t_s:.4f} s (LAPACK {info})")
         self.v += dv
         self.q += dt * self.v
         self.t_s += dt
-        if not (np.isfinite(self.q).all() and np.abs(self.v).max() < 1.0e3):
-            bad = int(np.argmax(~np.isfinite(self.v) | (np.abs(self.v) >= 1.0e3)))
-            raise SimulationError(
-                f"arm-wheel dynamics diverged at t={self.t_s:.4f} s: "
-                f"joint {self._name(bad)} velocity {self.v[bad]:.3g} rad/s")
+        self._steps += 1
+        if self._steps % 64 == 0:
+            self.check_finite()
+
+    def check_finite(self) -> None:
+        """Stop with a clear error if the state is not finite or beyond physical bounds."""
+        if np.isfinite(self.q).all() and np.abs(self.v).max() < MAX_JOINT_SPEED_RADPS:
+            return
+        bad = int(np.argmax(~np.isfinite(self.v) | (np.abs(self.v) >= MAX_JOINT_SPEED_RADPS)))
+        raise SimulationError(
+            f"arm-wheel dynamics diverged at t={self.t_s:.4f} s: "
+            f"joint {self._name(bad)} velocity {self.v[bad]:.3g} rad/s "
+            f"(bound {MAX_JOINT_SPEED_RADPS:g} rad/s)")
 
     def _name(self, i: int) -> str:
         return self.arm_joint_names[i] if i < self.n_arm else WHEEL_JOINT
+
+    def grip_stable_dt_s(self) -> float:
+        """Largest step the explicit grip springs allow at the current posture [s], or inf.
+
+        Symplectic Euler on an undamped mode is stable for omega dt < 2; we allow half of that,
+        omega_max dt <= 1, omega_max^2 the largest eigenvalue of (k J^T J, M).
+        """
+        if self._implicit_k or not self.hands_on:
+            return math.inf
+        from scipy.linalg import eigh
+
+        self.compute()
+        lam = eigh(self.grip.stiffness_n_per_m * (self._jrel.T @ self._jrel), self.mass_matrix,
+                   eigvals_only=True)
+        return 1.0 / math.sqrt(float(lam.max()))
+
+    def check_step_stable(self) -> None:
+        """Raise InputError naming the bound if dt is too large for this model's grips."""
+        bound = self.grip_stable_dt_s()
+        if self.dt_s > bound:
+            raise InputError(f"dt={self.dt_s:g} s is invalid: allowed range is 0 < dt <= "
+                             f"{bound:.4g} s for this model (its stiffest grip mode, "
+                             f"{1 / bound / (2 * math.pi):.0f} Hz, needs omega dt <= 1 with the "
+                             f"{self.grip_scheme!r} grip scheme)")
 
     # -- diagnostics ----------------------------------------------------------------------------
     def energy_j(self) -> dict[str, float]:

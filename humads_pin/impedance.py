@@ -154,7 +154,7 @@ def simulate_hold(plant: ArmWheelPlant, table: PostureTable, gains: DriverGains,
     for i in range(n):
         plant.compute()
         angle[i], rate[i] = plant.q[-1], plant.v[-1]
-        f_r[i] = plant.gs.force_on_hand_world[0]
+        f_r[i] = plant.hand_force_world[0:3]
         tau = ctrl.torque(q_d, zero, zero, 0.0)
         taus[i] = tau
         plant.advance(tau, float(torque_nm[i]))
@@ -245,6 +245,8 @@ def run_mode(mode: str, spec: ValidationSpec, dt_s: float = DEFAULT_DT_S,
         plant = ArmWheelPlant(load_model("arms_validation.urdf"), column=FREE_COLUMN, dt_s=dt)
     if table is None:
         table = PostureTable(plant)
+    plant.set_state(np.r_[table.q_nominal, 0.0])
+    plant.check_step_stable()
     j_wheel = plant.wheel_inertia_kgm2
     t0 = time.perf_counter()
     tp, up = pulse_torque(spec.disturbance, dt)

@@ -170,7 +170,8 @@ class PostureTable:
         self.q_nominal = table[i0].copy()
         spline = CubicSpline(grid, table, axis=0, bc_type="natural")
         # Piecewise coefficients c[k, interval, joint] of (x - x_i)^(3-k), for a fast evaluator.
-        self._c = np.ascontiguousarray(spline.c)
+        # Per interval, a (4 x n) block of the cubic's coefficients (x^3, x^2, x, 1).
+        self._coef = np.ascontiguousarray(np.transpose(spline.c, (1, 0, 2)))
         self._x0 = float(grid[0])
         self._h = float(p.grid_step_rad)
         self._nint = grid.size - 1
@@ -178,27 +179,34 @@ class PostureTable:
 
     def evaluate(self, delta_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, dq/d delta, d2q/d delta2) at a steering angle."""
+        r = self.desired(delta_rad, 1.0, 0.0)
+        return r[0], r[1], r[2]
+
+    def _interval(self, delta_rad: float) -> tuple[int, float]:
         u = (delta_rad - self._x0) / self._h
-        i = int(u)
         if not (0.0 <= u <= self._nint):
             lo, hi = math.degrees(self.grid_rad[0]), math.degrees(self.grid_rad[-1])
             raise SimulationError(f"reference steering angle {math.degrees(delta_rad):.1f} deg is "
                                   f"outside the posture table [{lo:.0f}, {hi:.0f}] deg")
-        i = min(i, self._nint - 1)
-        x = delta_rad - (self._x0 + i * self._h)
-        c3, c2, c1, c0 = self._c[0, i], self._c[1, i], self._c[2, i], self._c[3, i]
-        q = ((c3 * x + c2) * x + c1) * x + c0
-        dq = (3.0 * c3 * x + 2.0 * c2) * x + c1
-        ddq = 6.0 * c3 * x + 2.0 * c2
-        return q, dq, ddq
+        i = min(int(u), self._nint - 1)
+        return i, delta_rad - (self._x0 + i * self._h)
 
     def clamp(self, delta_rad: float) -> float:
         """The steering angle limited to the table: the reach of hands that stay on the rim."""
         lo, hi = self._x0, self._x0 + self._nint * self._h
         return lo if delta_rad < lo else (hi if delta_rad > hi else delta_rad)
 
-    def desired(self, delta_r: float, delta_r_dot: float, delta_r_ddot: float
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """q_d, q_d_dot, q_d_ddot for a reference steering angle and its derivatives."""
-        q, dq, ddq = self.evaluate(delta_r)
-        return q, dq * delta_r_dot, ddq * (delta_r_dot * delta_r_dot) + dq * delta_r_ddot
+    def desired(self, delta_r: float, delta_r_dot: float, delta_r_ddot: float) -> np.ndarray:
+        """Rows q_d, q_d_dot, q_d_ddot (3 x n) for a reference angle and its derivatives.
+
+        Chain rule on the spline: q_d_dot = q' d_dot, q_d_ddot = q'' d_dot^2 + q' d_ddot, done as
+        one (3 x 4) basis times the interval's (4 x n) coefficients.
+        """
+        i, x = self._interval(delta_r)
+        x2 = x * x
+        w, a = delta_r_dot, delta_r_ddot
+        d1 = (3.0 * x2, 2.0 * x)  # d/dx of (x^3, x^2, x, 1)
+        basis = np.array(((x2 * x, x2, x, 1.0),
+                          (d1[0] * w, d1[1] * w, w, 0.0),
+                          (6.0 * x * w * w + d1[0] * a, 2.0 * w * w + d1[1] * a, a, 0.0)))
+        return basis @ self._coef[i]

@@ -20,7 +20,12 @@ from pathlib import Path
 from typing import Any
 
 from humads_pin.ads import AdsParams
-from humads_pin.dynamics import DEFAULT_DT_S, ColumnParams, GripParams, check_dt
+from humads_pin.dynamics import (
+    GRIP_SCHEMES,
+    ColumnParams,
+    GripParams,
+    check_dt,
+)
 from humads_pin.errors import InputError, check_positive
 from humads_pin.reasoning import ReasoningParams
 from humads_pin.reference import (
@@ -57,14 +62,29 @@ class TimingParams:
         return self.settle_s + self.analysis_s
 
 
+#: Default physics step of the overtaking study [s].
+OVERTAKE_DT_S = 5.0e-3
+
+#: Longest outer-loop step [s]: a tenth of the shortest reasoning delay we ship (tau_sw 0.05 s
+#: of Conflict-II) keeps the delays and the reference derivatives resolved.
+MAX_OUTER_DT_S = 0.02
+
+
 @dataclass(frozen=True)
 class SimulationParams:
-    #: Physics step [s]; every layer runs at it.
-    dt_s: float = DEFAULT_DT_S
+    #: Physics step [s] of the arm-wheel core (and of the ADS actuator and planner). 5 ms keeps
+    #: every study metric within 0.3 % of a 0.5 ms run (docs/performance.md) and the stiffest
+    #: grip mode (20 Hz) at omega dt = 0.6.
+    dt_s: float = OVERTAKE_DT_S
     #: Half width of the central differences giving the steering reference's rate and
     #: acceleration for the planner [s]. ESTIMATE: 20 ms smooths the 1 ms sampling of the
     #: reasoning while adding no lag (the reference is already delayed by tau_sw >= 20 ms).
     reference_derivative_half_width_s: float = 0.02
+    #: Integration of the grip spring-dampers, a key of dynamics.GRIP_SCHEMES.
+    grip_scheme: str = "imex"
+    #: Physics steps per outer-loop step: the driver and ADS reasoning and the vehicle run at
+    #: dt_s * outer_every (docs/performance.md justifies the rates).
+    outer_every: int = 4
     #: Store every n-th physics step in the result file (metrics use every step).
     log_every: int = 10
 
@@ -72,9 +92,17 @@ class SimulationParams:
         check_dt(self.dt_s)
         check_positive("simulation.reference_derivative_half_width_s",
                        self.reference_derivative_half_width_s)
-        if not (isinstance(self.log_every, int) and self.log_every >= 1):
-            raise InputError(f"simulation.log_every={self.log_every!r} is invalid: "
-                             "allowed values are integers >= 1")
+        if self.grip_scheme not in GRIP_SCHEMES:
+            raise InputError(f"simulation.grip_scheme={self.grip_scheme!r} is invalid: allowed "
+                             f"values are {', '.join(GRIP_SCHEMES)}")
+        for name in ("log_every", "outer_every"):
+            val = getattr(self, name)
+            if not (isinstance(val, int) and val >= 1):
+                raise InputError(f"simulation.{name}={val!r} is invalid: "
+                                 "allowed values are integers >= 1")
+        if not self.dt_s * self.outer_every <= MAX_OUTER_DT_S + 1e-12:
+            raise InputError(f"simulation.dt_s * outer_every = {self.dt_s * self.outer_every:g} s "
+                             f"is invalid: allowed range is <= {MAX_OUTER_DT_S:g} s")
 
 
 @dataclass(frozen=True)

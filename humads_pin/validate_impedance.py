@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
+import numpy as np
 
 from humads_pin.cli_util import dump_json, run
 from humads_pin.controller import DRIVER_MODES
@@ -16,13 +17,21 @@ from humads_pin.results import Signal, prepare_output_dir, save_figure, write_hd
 MODE_CHOICES = (*DRIVER_MODES, "both")
 
 
-def validate(modes: list[str], dt_s: float = DEFAULT_DT_S, spec_path: Path | None = None
-             ) -> list[ModeResult]:
-    """Run the validation for each mode, sharing one plant and posture table."""
-    spec = load_validation_spec(spec_path)
+def prepare(dt_s: float = DEFAULT_DT_S) -> tuple[ArmWheelPlant, PostureTable]:
+    """The validation plant and its posture table; raises InputError if dt is unstable."""
     plant = ArmWheelPlant(load_model("arms_validation.urdf"), column=FREE_COLUMN,
                           dt_s=check_dt(dt_s))
     table = PostureTable(plant)
+    plant.set_state(np.r_[table.q_nominal, 0.0])
+    plant.check_step_stable()
+    return plant, table
+
+
+def validate(modes: list[str], dt_s: float = DEFAULT_DT_S, spec_path: Path | None = None,
+             prepared: tuple[ArmWheelPlant, PostureTable] | None = None) -> list[ModeResult]:
+    """Run the validation for each mode, sharing one plant and posture table."""
+    spec = load_validation_spec(spec_path)
+    plant, table = prepared or prepare(dt_s)
     return [run_mode(m, spec, dt_s, plant, table) for m in modes]
 
 
@@ -128,10 +137,12 @@ def main(mode: str, dt_s: float, out_dir: Path | None, as_json: bool,
          spec_path: Path | None) -> None:
     """Fit eq. 8 (J_hm, B_hm, K_hm) to the simulated arms and compare with Pick & Cole."""
     check_dt(dt_s)
+    load_validation_spec(spec_path)
+    prepared = prepare(dt_s)  # every input is checked before the output folder is touched
     out = prepare_output_dir(out_dir) if out_dir is not None else None
     modes = list(DRIVER_MODES) if mode == "both" else [mode]
     modes.sort(key=lambda m: m != "relaxed")
-    results = validate(modes, dt_s, spec_path)
+    results = validate(modes, dt_s, spec_path, prepared)
     written = write_outputs(results, out) if out is not None else []
     if as_json:
         click.echo(dump_json({"modes": {r.mode: r.summary() for r in results},

@@ -52,3 +52,32 @@ def test_bad_input(args, fragment, tmp_path):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0], res.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_ctrl_c_keeps_completed_runs(tmp_path):
+    """SIGINT mid-study: exit 130, the finished runs saved in a complete HDF5 file marked
+    incomplete, no temporary file left."""
+    import signal
+    import time
+
+    import h5py
+
+    proc = subprocess.Popen([sys.executable, "-m", "humads_pin.overtake", "--condition", "all",
+                             "--workers", "1", "--out", str(tmp_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Wait for the second finished run, then interrupt.
+    seen = 0
+    deadline = time.monotonic() + 120
+    while seen < 2 and time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        if line.startswith("["):
+            seen += 1
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "runs saved" in err and "Traceback" not in err
+    with h5py.File(tmp_path / "overtake.h5") as f:
+        assert f.attrs["complete"] == 0
+        assert 2 <= f.attrs["n_runs"] < 9
+        assert len(f["runs"]) == f.attrs["n_runs"]
+    assert not list(tmp_path.glob(".*tmp*"))

@@ -35,15 +35,18 @@ def test_json_summary(tmp_path):
 
 @pytest.mark.parametrize(("args", "fragment"), [
     (["--mode", "sleepy"], "'sleepy' is not one of"),
-    (["--dt", "-0.001"], "dt=-0.001 s is invalid: allowed range is 0 < dt <= 0.005 s"),
+    (["--dt", "-0.001"], "dt=-0.001 s is invalid: allowed range is 0 < dt <= 0.02 s"),
     (["--dt", "0.5"], "allowed range is 0 < dt"),
+    # Stable for the solver's generic bound but not for the almost massless validation wheel.
+    (["--dt", "0.004"], "dt=0.004 s is invalid: allowed range is 0 < dt <= 0.00165"),
 ])
-def test_bad_input_one_line_exit_2(args, fragment):
-    res = _run(*args)
+def test_bad_input_one_line_exit_2(args, fragment, tmp_path):
+    res = _run(*args, "--out", str(tmp_path / "o"))
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0], res.stderr
     assert "Traceback" not in res.stderr
+    assert not (tmp_path / "o").exists()
 
 
 def test_unwritable_out_dir(tmp_path):

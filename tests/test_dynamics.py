@@ -34,16 +34,21 @@ def test_rnea_equals_crba_plus_nle(driver_model):
         np.testing.assert_allclose(pin.aba(driver_model, data, q, v, tau), a, atol=1e-9)
 
 
-def test_compute_all_terms_matches_crba(driver_model):
+def test_plant_terms_match_compute_all_terms(driver_model):
+    """The plant's CRBA + NLE + Jacobian passes agree with Pinocchio's computeAllTerms."""
     plant = ArmWheelPlant(driver_model)
     q, v, _ = _random_state(driver_model)
     plant.set_state(q, v)
     plant.compute()
     data = driver_model.createData()
-    m = pin.crba(driver_model, data, q)
+    pin.computeAllTerms(driver_model, data, q, v)
+    m = data.M
     np.testing.assert_allclose(plant.mass_matrix, np.triu(m) + np.triu(m, 1).T, atol=1e-12)
-    np.testing.assert_allclose(plant.nle, pin.nonLinearEffects(driver_model, data, q, v),
-                               atol=1e-12)
+    np.testing.assert_allclose(plant.nle, data.nle, atol=1e-12)
+    fid = driver_model.getFrameId("r_hand_grip")
+    pin.updateFramePlacements(driver_model, data)
+    j = pin.getFrameJacobian(driver_model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+    np.testing.assert_allclose(plant.hand_jacobians[:3], j, atol=1e-12)
     # Arms and wheel are separate chains: no inertial coupling in joint space.
     np.testing.assert_allclose(plant.mass_matrix[:-1, -1], 0.0, atol=1e-14)
 
