@@ -104,6 +104,16 @@ class GridSampled:
 class Models:
     """The expensive, reusable parts of a run: the Pinocchio model and the posture table."""
 
+    @staticmethod
+    def cache_key(scenario: Scenario) -> str:
+        """Equal for scenarios that give the same Models (what __init__ reads)."""
+        import json
+
+        from humads_pin.results import to_jsonable
+
+        return json.dumps(to_jsonable([scenario.grip, scenario.column, scenario.simulation]),
+                          sort_keys=True)
+
     def __init__(self, scenario: Scenario) -> None:
         self.model = load_model("driver_wheel.urdf")
         sim = scenario.simulation

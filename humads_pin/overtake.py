@@ -17,7 +17,7 @@ from humads_pin.conditions import CONDITIONS, STUDY_CONDITIONS, condition
 from humads_pin.controller import DRIVER_MODES, driver_mode
 from humads_pin.errors import InputError
 from humads_pin.metrics import compute_metrics
-from humads_pin.results import Signal, atomic_path, prepare_output_dir, save_figure, write_hdf5
+from humads_pin.results import Signal, prepare_output_dir, write_hdf5
 from humads_pin.scenario import Scenario, load_scenario
 
 CONDITION_CHOICES = (*CONDITIONS, "all")
@@ -94,8 +94,9 @@ def run_study(scenario: Scenario, pairs: Sequence[tuple[str, str]], progress: bo
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-    if models is not None and ctx.get_start_method() == "fork":
-        _WORKER_MODELS["models"] = models  # inherited by the forked workers
+    if ctx.get_start_method() == "fork":
+        # Built once here and inherited by the forked workers.
+        _WORKER_MODELS["models"] = models or Models(scenario)
     by_pair: dict[tuple[str, str], RunResult] = {}
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
                                initargs=(scenario,))
@@ -128,7 +129,7 @@ def write_study(results: Sequence[RunResult], out: Path, figures: bool = True,
     The HDF5 file comes first, so a failure while plotting never loses the computed runs.
     ``complete=False`` marks a file written after an interruption (root attribute).
     """
-    from humads_pin.report import lateral_error_markdown, table3_markdown
+    from humads_pin.report import write_report
 
     sc = results[0].scenario
     every = sc.simulation.log_every
@@ -147,21 +148,8 @@ def write_study(results: Sequence[RunResult], out: Path, figures: bool = True,
     params = {"scenario": sc, "gains": {m: g for m, g in DRIVER_MODES.items()},
               "runs": [[r.condition, r.mode] for r in results]}
     written = [write_hdf5(out / "overtake.h5", tree, params)]
-    tables = ("# Overtaking study: humads-pin vs paper\n\n## Peak values\n\n"
-              + lateral_error_markdown(results) + "\n## Table III\n\n" + table3_markdown(results))
-    md = out / "table3.md"
-    with atomic_path(md) as tmp:
-        tmp.write_text(tables)
-    written.append(md)
-    if figures:
-        import matplotlib.pyplot as plt
-
-        from humads_pin.plots import FIGURES
-
-        for name, fn in FIGURES.items():
-            fig = fn(results)
-            written.append(save_figure(fig, out / name))
-            plt.close(fig)
+    if complete:
+        written += write_report(list(results), out, figures=figures)
     return written
 
 

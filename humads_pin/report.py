@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from pathlib import Path
 
 from humads_pin.closed_loop import RunResult
 from humads_pin.conditions import CONDITIONS, STUDY_CONDITIONS
@@ -61,3 +62,28 @@ def lateral_error_markdown(runs: Sequence[RunResult]) -> str:
             f"{'yes' if m['ads_saturated'] else 'no'} | {m['peak_driver_torque_nm']:.2f} | "
             f"{m['peak_right_hand_force_n']:.1f} |")
     return "\n".join(lines) + "\n"
+
+
+def write_report(runs: list[RunResult], out: Path, figures: bool = True) -> list[Path]:
+    """table3.md and the figures of a study (after its HDF5 file, so plots never lose runs)."""
+    from humads_pin.results import atomic_path, save_figure
+
+    tables = ("# Overtaking study: humads-pin vs paper\n\n## Peak values\n\n"
+              + lateral_error_markdown(runs) + "\n## Table III\n\n" + table3_markdown(runs))
+    md = out / "table3.md"
+    with atomic_path(md) as tmp:
+        tmp.write_text(tables)
+    written = [md]
+    if figures:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from humads_pin.plots import FIGURES
+
+        for name, fn in FIGURES.items():
+            fig = fn(runs)
+            written.append(save_figure(fig, out / name))
+            plt.close(fig)
+    return written

@@ -26,7 +26,8 @@ import numpy as np
 from humads_pin import PACKAGE_DIR, __version__
 from humads_pin.errors import InputError
 
-_LIBS = ("pin", "numpy", "scipy", "control", "h5py", "click", "matplotlib")
+_LIBS = ("pin", "numpy", "scipy", "control", "h5py", "click", "matplotlib", "dask",
+         "distributed")
 
 
 def git_revision() -> str:

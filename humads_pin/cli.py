@@ -1,0 +1,68 @@
+"""``humads``: one console command whose subcommands are the package's entry points.
+
+The ``python -m humads_pin.validate_impedance | overtake | sweep`` forms keep working; they are
+the same click commands. Errors are one line on stderr with exit code 2 (cli_util.run).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from humads_pin import __version__
+from humads_pin.cli_util import run
+from humads_pin.overtake import main as overtake_cmd
+from humads_pin.sweep import main as sweep_cmd
+from humads_pin.validate_impedance import main as validate_cmd
+
+
+@click.group(name="humads", invoke_without_command=True)
+@click.version_option(__version__, prog_name="humads")
+@click.pass_context
+def group(ctx: click.Context) -> None:
+    """HuMADS on Pinocchio: a driver's arms on a steering wheel sharing control with an ADS."""
+    if ctx.invoked_subcommand is None:
+        click.echo(ctx.get_help())
+
+
+@click.command(name="report")
+@click.argument("study", metavar="OVERTAKE.h5", type=click.Path(path_type=Path))
+@click.option("--out", "out_dir", type=click.Path(path_type=Path), default=None,
+              help="Folder for table3.md and the figures (PNG) [default: the study file's "
+                   "folder].")
+@click.option("--no-figures", is_flag=True, help="Write table3.md only.")
+def report_cmd(study: Path, out_dir: Path | None, no_figures: bool) -> None:
+    """Redraw the figures, Table III and the peak table from an overtake.h5 (or its folder),
+    without simulating."""
+    from humads_pin.report import lateral_error_markdown, write_report
+    from humads_pin.results import prepare_output_dir
+    from humads_pin.study_io import load_study
+
+    runs = load_study(study)
+    base = study if study.is_dir() else study.parent
+    out = prepare_output_dir(out_dir if out_dir is not None else base)
+    written = write_report(runs, out, figures=not no_figures)
+    click.echo(lateral_error_markdown(runs))
+    for p in written:
+        click.echo(f"wrote {p}")
+
+
+# The listing's one-line summaries (click would cut "Fit eq. 8 ..." at its first full stop).
+_SUMMARIES = {
+    validate_cmd: "Fit the arm impedance (eq. 8) vs Pick & Cole.",
+    overtake_cmd: "Run the overtaking study (sections IV-V).",
+    sweep_cmd: "Sweep parameters on Dask, resumably.",
+    report_cmd: "Redraw figures and tables from overtake.h5.",
+}
+for _cmd, _summary in _SUMMARIES.items():
+    _cmd.short_help = _summary
+    group.add_command(_cmd)
+
+
+def main() -> None:
+    run(group)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,81 @@
+"""The ``humads`` click group: subcommands, help, and ``humads report`` redrawing a study."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from humads_pin.plots import FIGURES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(*args, module="humads_pin.cli"):
+    return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True,
+                          timeout=300, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+def test_group_lists_subcommands():
+    res = _run("--help")
+    assert res.returncode == 0, res.stderr
+    for cmd in ("validate-impedance", "overtake", "sweep", "report"):
+        assert cmd in res.stdout
+    assert _run().stdout == res.stdout  # no subcommand: the same help, exit 0
+
+
+@pytest.mark.parametrize(("cmd", "fragments"), [
+    ("validate-impedance", ["--mode", "--dt", "Physics step [s]", "--out", "--spec"]),
+    ("overtake", ["--condition", "--mode", "--scenario", "--reference-csv", "[s]", "--out"]),
+    ("sweep", ["SPEC.toml", "--workers", "--scheduler", "--save-signals", "--max-runs",
+               "--dry-run"]),
+    ("report", ["OVERTAKE.h5", "--out", "--no-figures"]),
+])
+def test_subcommand_help(cmd, fragments):
+    res = _run(cmd, "--help")
+    assert res.returncode == 0, res.stderr
+    text = " ".join(res.stdout.split())
+    for frag in fragments:
+        assert frag in text, frag
+
+
+def test_report_redraws_a_study_without_simulating(tmp_path):
+    res = _run("--condition", "no_conflict", "--mode", "relaxed", "--out", str(tmp_path),
+               module="humads_pin.overtake")
+    assert res.returncode == 0, res.stderr
+    table = (tmp_path / "table3.md").read_text()
+    for name in [*FIGURES, "table3.md"]:
+        (tmp_path / name).unlink()
+    res = _run("report", str(tmp_path / "overtake.h5"))
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "table3.md").read_text() == table  # same metrics, same tables
+    for name in FIGURES:
+        assert (tmp_path / name).stat().st_size > 1000, name
+    # Into another folder, tables only.
+    res = _run("report", str(tmp_path), "--out", str(tmp_path / "again"), "--no-figures")
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "again" / "table3.md").read_text() == table
+
+
+def test_report_loader_round_trip(tmp_path):
+    """The loader rebuilds the scenario and metrics exactly as the study wrote them."""
+    from humads_pin.overtake import run_study, write_study
+    from humads_pin.scenario import load_scenario
+    from humads_pin.study_io import load_study
+
+    base = tmp_path / "short.toml"
+    base.write_text("[timing]\nsettle_s = 0.5\nanalysis_s = 1.0\n[ads]\ntorque_limit_nm = 4.0\n")
+    sc = load_scenario(base)
+    runs = run_study(sc, [("conflict1", "tense"), ("ads_only", "tense")], progress=False)
+    write_study(runs, tmp_path, figures=False)
+    back = load_study(tmp_path / "overtake.h5")
+    assert [(r.condition, r.mode) for r in back] == [(r.condition, r.mode) for r in runs]
+    assert back[0].scenario == sc
+    assert back[0].metrics == runs[0].metrics
+    assert back[1].metrics["ads_saturated"] is runs[1].metrics["ads_saturated"]
+    every = sc.simulation.log_every
+    assert back[0].dt_s == pytest.approx(runs[0].dt_s * every)
+    assert (back[0].signals["ads_torque"] == runs[0].signals["ads_torque"][::every]).all()

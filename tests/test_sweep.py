@@ -1,0 +1,221 @@
+"""Parameter sweeps: spec planning, a 2-worker Dask cluster, failures, resume, Ctrl-C."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from humads_pin.errors import InputError
+from humads_pin.sweep_spec import (
+    canonical_hash,
+    load_sweep_spec,
+    plan,
+    run_identity,
+    sample_points,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+#: A short run: 1.5 s simulated at 2 ms.
+SHORT_BASE = "[timing]\nsettle_s = 0.5\nanalysis_s = 1.0\n[simulation]\ndt_s = 0.002\n"
+
+
+def _spec(tmp_path: Path, body: str, base: str = SHORT_BASE, name: str = "spec.toml") -> Path:
+    (tmp_path / "base.toml").write_text(base)
+    p = tmp_path / name
+    p.write_text('scenario = "base.toml"\n' + body)
+    return p
+
+
+def _plan(path: Path):
+    from humads_pin.sweep_spec import base_scenario
+
+    spec = load_sweep_spec(path)
+    return spec, plan(spec, base_scenario(spec))
+
+
+# ------------------------------------------------------------------ planning (no cluster) --
+
+def test_grid_product_ids_and_hands_off(tmp_path):
+    p = _spec(tmp_path, 'conditions = ["no_conflict", "ads_only"]\nmodes = ["tense", "relaxed"]\n'
+              "[parameters]\n"
+              'ads.gain_nm_per_rad = [36.0, 72.7]\n'  # TOML-dotted key, same as quoted
+              '"ads.torque_limit_nm" = { start = 2.0, stop = 8.0, num = 4 }\n')
+    spec, runs = _plan(p)
+    assert spec.parameter_names == ("ads.gain_nm_per_rad", "ads.torque_limit_nm")
+    # 2 x 4 points x (no_conflict tense, relaxed + ads_only once)
+    assert len(runs) == 8 * 3
+    assert {r.mode for r in runs if r.condition == "ads_only"} == {"hands_off"}
+    assert sorted({r.value_dict["ads.torque_limit_nm"] for r in runs}) == [2.0, 4.0, 6.0, 8.0]
+    r = runs[0]
+    assert r.scenario.ads.gain_nm_per_rad == 36.0 and r.scenario.timing.analysis_s == 1.0
+    assert r.run_id == canonical_hash(run_identity(r.scenario, r.condition, r.mode))
+    assert [x.run_id for x in _plan(p)[1]] == [x.run_id for x in runs]  # stable
+    assert len({x.run_id for x in runs}) == len(runs)
+
+
+def test_lhs_and_random_samples(tmp_path):
+    body = ('conditions = ["mc"]\nmodes = ["relaxed"]\n[parameters]\n'
+            '"driver.steering_gain_rad_per_m" = { low = 0.5, high = 1.5 }\n'
+            '"ads.gain_nm_per_rad" = { low = 10.0, high = 1000.0, scale = "log" }\n'
+            '[sample]\nmethod = "{m}"\nn = 8\nseed = {s}\n')
+    spec, runs = _plan(_spec(tmp_path, body.replace("{m}", "lhs").replace("{s}", "3")))
+    assert len(runs) == 8
+    h = np.array([r.value_dict["driver.steering_gain_rad_per_m"] for r in runs])
+    g = np.array([r.value_dict["ads.gain_nm_per_rad"] for r in runs])
+    assert h.min() >= 0.5 and h.max() <= 1.5 and g.min() >= 10.0 and g.max() <= 1000.0
+    # Latin hypercube: one point in each of the 8 strata of every dimension.
+    assert sorted(np.floor((h - 0.5) * 8).astype(int)) == list(range(8))
+    assert sorted(np.floor(np.log10(g / 10.0) / 2 * 8).astype(int)) == list(range(8))
+    again = sample_points([a for a in spec.axes], spec.sample)
+    assert [pt["driver.steering_gain_rad_per_m"] for pt in again] == list(h)
+    _, other = _plan(_spec(tmp_path, body.replace("{m}", "random").replace("{s}", "4"), name="b"))
+    assert {r.run_id for r in other}.isdisjoint({r.run_id for r in runs})
+
+
+def test_invalid_combination_is_a_failed_run_not_a_spec_error(tmp_path, monkeypatch):
+    import humads_pin.sweep_spec as ss
+
+    real = ss.build_scenario
+
+    def picky(base, values):  # a cross-field rule that only the combination breaks
+        if values.get("ads.gain_nm_per_rad") == 2.0 and values.get("ads.torque_limit_nm") == 9.0:
+            raise InputError("gain 2 with limit 9 is not allowed")
+        return real(base, values)
+
+    monkeypatch.setattr(ss, "build_scenario", picky)
+    _, runs = _plan(_spec(tmp_path, 'conditions = ["mc"]\nmodes = ["relaxed"]\n[parameters]\n'
+                          '"ads.gain_nm_per_rad" = [1.0, 2.0]\n'
+                          '"ads.torque_limit_nm" = [5.0, 9.0]\n'))
+    bad = [r for r in runs if r.scenario is None]
+    assert len(runs) == 4 and len(bad) == 1
+    assert bad[0].error == "InputError: gain 2 with limit 9 is not allowed"
+
+
+def test_worker_reuses_models_and_reports_failures_as_data(tmp_path):
+    import humads_pin.sweep as sw
+
+    _, runs = _plan(_spec(tmp_path, 'conditions = ["no_conflict"]\nmodes = ["relaxed"]\n'
+                          '[parameters]\n"ads.gain_nm_per_rad" = [50.0, 60.0]\n'
+                          '"timing.analysis_s" = [1.0, 60.0]\n'))
+    sw._MODELS.clear()
+    out = [sw.run_one(r.scenario, r.condition, r.mode, save_signals=True) for r in runs]
+    assert len(sw._MODELS) == 1  # the ADS gain and the duration do not touch the model
+    assert [o["status"] for o in out] == ["ok", "failed", "ok", "failed"]
+    assert out[1]["error"].startswith("InputError: reference covers")
+    every = runs[0].scenario.simulation.log_every
+    assert out[0]["signals"]["time"][1] == pytest.approx(every * out[0]["dt_s"])
+
+
+# --------------------------------------------------------------------- on a Dask cluster --
+
+@pytest.fixture(scope="module")
+def scheduler():
+    """A 2-worker local cluster shared by the in-process tests (exercises --scheduler)."""
+    import logging
+
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster:
+        yield cluster.scheduler_address
+
+
+def _groups(h5: Path) -> dict[str, dict]:
+    with h5py.File(h5) as f:
+        return {k: {"attrs": dict(g.attrs), "metrics": dict(g["metrics"].attrs),
+                    "parameters": dict(g["parameters"].attrs),
+                    "signals": sorted(g["signals"]) if "signals" in g else []}
+                for k, g in f["runs"].items()}
+
+
+def test_sweep_records_failures_and_retries_only_them(tmp_path, scheduler):
+    from humads_pin.sweep import run_sweep
+
+    # timing.analysis_s = 60 overruns the 40 s reference: those runs fail, the rest go on.
+    p = _spec(tmp_path, 'conditions = ["no_conflict", "ads_only"]\nmodes = ["relaxed"]\n'
+              '[parameters]\n"ads.torque_limit_nm" = [2.5, 5.0]\n'
+              '"timing.analysis_s" = [1.0, 60.0]\n')
+    out = tmp_path / "out"
+    res = run_sweep(p, out, scheduler=scheduler, save_signals=True, progress=False)
+    assert (res.n_planned, res.n_skipped, res.n_run, res.n_failed) == (8, 0, 8, 4)
+    runs = _groups(out / "sweep.h5")
+    assert len(runs) == 8
+    failed = [g for g in runs.values() if g["attrs"]["status"] == "failed"]
+    assert len(failed) == 4
+    assert all("reference covers" in g["attrs"]["error"] for g in failed)
+    assert all(g["parameters"]["timing.analysis_s"] == 60.0 for g in failed)
+    ok = [g for g in runs.values() if g["attrs"]["status"] == "ok"]
+    assert all(np.isfinite(g["metrics"]["peak_lateral_error_m"]) for g in ok)
+    assert all("ads_torque" in g["signals"] for g in ok)
+    with h5py.File(out / "sweep.h5") as f:
+        assert f.attrs["n_ok"] == 4 and f.attrs["n_failed"] == 4 and f.attrs["complete"]
+        assert "git_revision" in f.attrs and "spec_toml" in f.attrs and "command_line" in f.attrs
+        assert json.loads(f.attrs["parameters"])["conditions"] == ["no_conflict", "ads_only"]
+        key = next(k for k, g in runs.items() if g["attrs"]["status"] == "ok")
+        assert f[f"runs/{key}/signals/ads_torque"].attrs["unit"] == "N m"
+    rows = list(csv.DictReader((out / "sweep.csv").open()))
+    assert len(rows) == 8 and {r["status"] for r in rows} == {"ok", "failed"}
+    assert (out / "plots" / "peak_lateral_error_m.png").is_file()
+    # Second call: the 4 ok runs are skipped, the 4 failed ones retried (and fail again).
+    res2 = run_sweep(p, out, scheduler=scheduler, plots=False, progress=False)
+    assert (res2.n_skipped, res2.n_run, res2.n_failed) == (4, 4, 4)
+
+
+def test_resume_runs_only_missing(tmp_path, scheduler):
+    from humads_pin.sweep import run_sweep
+
+    p = _spec(tmp_path, 'conditions = ["no_conflict"]\nmodes = ["relaxed"]\n[parameters]\n'
+              '"ads.gain_nm_per_rad" = { start = 20.0, stop = 120.0, num = 6 }\n')
+    out = tmp_path / "out"
+    first = run_sweep(p, out, scheduler=scheduler, max_runs=2, plots=False, progress=False)
+    assert first.n_run == 2 and first.n_not_ok == 4
+    with h5py.File(out / "sweep.h5") as f:
+        assert f.attrs["n_ok"] == 2 and f.attrs["n_pending"] == 4 and not f.attrs["complete"]
+    mtimes = {q.name: q.stat().st_mtime_ns for q in (out / "sweep.parts").iterdir()}
+    second = run_sweep(p, out, scheduler=scheduler, plots=False, progress=False)
+    assert (second.n_skipped, second.n_run, second.n_not_ok) == (2, 4, 0)
+    assert all((out / "sweep.parts" / n).stat().st_mtime_ns == t for n, t in mtimes.items())
+    third = run_sweep(p, out, scheduler=scheduler, plots=False, progress=False)
+    assert (third.n_skipped, third.n_run) == (6, 0)
+
+
+def test_ctrl_c_keeps_completed_runs_then_resume_completes(tmp_path, scheduler):
+    """SIGINT to the whole process group, like Ctrl-C in a terminal; default local cluster."""
+    from humads_pin.sweep import run_sweep
+
+    base = SHORT_BASE.replace("analysis_s = 1.0", "analysis_s = 12.0")
+    p = _spec(tmp_path, 'conditions = ["no_conflict"]\nmodes = ["relaxed"]\n[parameters]\n'
+              '"ads.torque_limit_nm" = { start = 1.0, stop = 7.0, num = 24 }\n', base=base)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "humads_pin.sweep", str(p), "--out", str(out), "--workers", "2"],
+        cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, start_new_session=True)
+    parts = out / "sweep.parts"
+    deadline = time.monotonic() + 90
+    while not (parts.is_dir() and any(parts.glob("*.h5"))) and proc.poll() is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    n_done = len(list(parts.glob("*.h5")))
+    if proc.returncode == 0:
+        pytest.skip("the sweep finished before the interrupt arrived")
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "error: interrupted"
+    assert 0 < n_done < 24
+    assert not [q for q in out.rglob(".*tmp-*")]  # no half-written file
+    with h5py.File(out / "sweep.h5") as f:  # rebuilt on the interrupt, readable
+        assert f.attrs["n_ok"] == n_done and f.attrs["n_pending"] == 24 - n_done
+    res = run_sweep(p, out, scheduler=scheduler, plots=False, progress=False)
+    assert (res.n_skipped, res.n_run, res.n_not_ok) == (n_done, 24 - n_done, 0)
