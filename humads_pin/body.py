@@ -84,7 +84,8 @@ class CabinGeometry:
 
     All values ESTIMATE (the paper's Camry FE model is not public): chosen so a 1.80 m male
     holds the rim at 3 and 9 o'clock with an elbow included angle near 120 degrees, the
-    preferred driving posture reported in ergonomics surveys.
+    preferred driving posture (BACKGROUND: the commonly recommended 100-130 deg included elbow
+    angle for driving; primary source not checked).
     """
 
     #: Half the distance between the glenohumeral joint centres [m]. ESTIMATE: biacromial
@@ -115,8 +116,9 @@ class WheelInertia:
 
 
 #: Wheel of negligible mass for the impedance validation (paper section III: "without mass and
-#: stiffness"). Not exactly zero, so the wheel keeps a well-posed dynamics; 1e-3 kg m^2 is under
-#: 1 % of the arms' reflected inertia (~0.13 kg m^2) and is subtracted in the fit.
+#: stiffness"). Not exactly zero, so the wheel keeps a well-posed dynamics; 1e-3 kg m^2 is
+#: 1.2 % of the arms' reflected inertia (0.085 kg m^2, tests/test_impedance.py) and is subtracted in
+#: the fit. ESTIMATE, both values (0.05 kg: any small mass; it only loads the column bearing).
 NEGLIGIBLE_WHEEL = WheelInertia(mass_kg=0.05, inertia_axial_kgm2=1.0e-3)
 
 
@@ -172,6 +174,11 @@ def _inertial(seg: Segment, mass: float | None = None) -> str:
     )
 
 
+#: URDF joint velocity limit [rad/s]: required by the format, not enforced. ESTIMATE, of the order
+#: of the fastest human arm-joint speeds.
+_VELOCITY_LIMIT = "20"
+
+
 def _revolute(name: str, parent: str, child: str, xyz: tuple[float, ...], axis: tuple[float, ...],
               lim_deg: tuple[float, float], effort: float,
               rpy: tuple[float, ...] = (0, 0, 0)) -> str:
@@ -182,7 +189,7 @@ def _revolute(name: str, parent: str, child: str, xyz: tuple[float, ...], axis: 
         f'    <origin xyz="{_vec(xyz)}" rpy="{_vec(rpy)}"/>\n'
         f'    <axis xyz="{_vec(axis)}"/>\n'
         f'    <limit lower="{_fmt(lo)}" upper="{_fmt(hi)}" effort="{_fmt(effort)}" '
-        'velocity="20"/>\n'
+        f'velocity="{_VELOCITY_LIMIT}"/>\n'
         "  </joint>\n"
     )
 

@@ -1,12 +1,11 @@
 """The HuMADS closed loop (paper Fig. 2): reasoning, planner, controller, arm-wheel dynamics with
 the ADS and column torques, vehicle. One call of :func:`simulate` is one overtaking run.
 
-Order within a physics step k (all layers at the physics rate dt):
-  1. rigid-body terms and grip forces at (q_k, v_k);
-  2. driver and ADS reasoning from the vehicle state at t_k (each with its own delays);
-  3. planner: q_d, q_d_dot, q_d_ddot from the driver's delayed steering reference;
-  4. controller: arm torques (eqs. 3-6); ADS actuator torque (eq. 9);
-  5. log; advance the arms and wheel, then the vehicle with the wheel angle delta_sw(t_k).
+Two rates (docs/model.md, docs/performance.md). Every physics step dt (5 ms): rigid-body terms
+and grip forces; the driver's and ADS's references, continued between outer samples by their
+Taylor expansions; planner; controller (eqs. 3-6); ADS actuator (eq. 9); log; advance arms and
+wheel. Every ``outer_every`` steps (20 ms): driver and ADS reasoning from the vehicle state, and
+the vehicle advances over the outer step with the wheel angle averaged over it.
 """
 
 from __future__ import annotations
@@ -38,10 +37,14 @@ SIGNALS: dict[str, tuple[str, str]] = {
     "yaw_rate": ("rad/s", "vehicle yaw rate"),
     "pedal": ("%", "pedal stroke command after the pedal delay (+ accelerator, - brake)"),
     "steering_angle": ("rad", "steering wheel angle delta_sw"),
-    "steering_ref_driver": ("rad", "driver's delayed steering reference delta_sw^r"),
-    "steering_ref_ads": ("rad", "ADS steering reference delta_sw^r_ADS"),
+    "steering_ref_driver": ("rad", "driver's steering reference delta_sw^r as planned (after "
+                                   "the smooth reach limit)"),
+    "steering_ref_driver_raw": ("rad", "driver's delayed steering reference from eq. 2"),
+    "steering_ref_ads": ("rad", "ADS steering reference delta_sw^r_ADS (NaN when the ADS is off)"),
     "ads_torque": ("N m", "ADS actuator torque on the column, eq. 9, saturated"),
-    "driver_torque": ("N m", "torque the hands put on the wheel, T_hm (column torque sensor)"),
+    "driver_torque": ("N m", "torque the hands put on the wheel, T_hm"),
+    "sensor_torque": ("N m", "virtual column torque sensor between ADS actuator and wheel, "
+                             "T_hm - J_wheel dd(delta) (paper Fig. 3)"),
     "column_torque": ("N m", "column self-aligning torque, eq. 7"),
     "right_hand_force_world": ("N", "force of the rim on the right hand, world frame, (n, 3)"),
     "left_hand_force_world": ("N", "force of the rim on the left hand, world frame, (n, 3)"),
@@ -174,10 +177,12 @@ def simulate(scenario: Scenario, cond: Condition, gains: DriverGains,
     lg_tau, lg_q, lg_qd = log["joint_torque"], log["joint_angle"], log["joint_angle_desired"]
     hands_on, ads_on = cond.driver_on_wheel, cond.ads_active
     hand_f = plant.hand_force_world  # a live view, refreshed by compute()
-    lo_reach, hi_reach = table.grid_rad[0], table.grid_rad[-1]
+    soft_a, soft_limit = table.reach_soft_start_rad, table.soft_limit
+    j_wheel, lg_sens, lg_raw = plant.wheel_inertia_kgm2, log["sensor_torque"], \
+        log["steering_ref_driver_raw"]
 
     compute, advance, torque, desired = plant.compute, plant.advance, ctrl.torque, table.desired
-    driver_update, q_arr = driver.update, plant.q
+    driver_update, q_arr, v_arr = driver.update, plant.q, plant.v
     wall0 = time.perf_counter()
     delta_sum = 0.0
     for k in range(n):
@@ -208,27 +213,34 @@ def simulate(scenario: Scenario, cond: Condition, gains: DriverGains,
         s_ = (k - k_out) * dt
         d_ads = a0 + s_ * (a1 + 0.5 * s_ * a2)
         if hands_on:
-            d_r, d_r_dot, d_r_ddot = r0 + s_ * (r1 + 0.5 * s_ * r2), r1 + s_ * r2, r2
-            if not lo_reach <= d_r <= hi_reach:
-                # Beyond the hands' reach the reference is held at the limit (docs/model.md).
-                d_r, d_r_dot, d_r_ddot = table.clamp(d_r), 0.0, 0.0
+            d_raw = r0 + s_ * (r1 + 0.5 * s_ * r2)
+            if -soft_a <= d_raw <= soft_a:
+                d_r, d_r_dot, d_r_ddot = d_raw, r1 + s_ * r2, r2
+            else:
+                # Near the hands' reach the reference saturates smoothly (docs/model.md).
+                d_r, d_r_dot, d_r_ddot = soft_limit(d_raw, r1 + s_ * r2, r2)
             q_d, v_d, a_d = desired(d_r, d_r_dot, d_r_ddot)
             tau = torque(q_d, v_d, a_d, d_r)
         else:
-            d_r = r0
+            d_r = d_raw = r0
             q_d = q_nom
             tau = torque(q_nom, zero, zero, 0.0)
         t_ads = actuator.torque(delta, d_ads) if ads_on else 0.0
 
-        lg_d[k], lg_dr[k], lg_da[k] = delta, d_r, d_ads
+        lg_d[k], lg_dr[k], lg_raw[k] = delta, d_r, d_raw
+        lg_da[k] = d_ads if ads_on else math.nan
         lg_ta[k], lg_thm[k] = t_ads, plant.hand_torque_on_wheel_nm
         lg_tc[k] = plant.column_torque_nm
         hand_log[k] = hand_f
         lg_tau[k], lg_q[k], lg_qd[k] = tau, q_arr[:na], q_d
 
         if k == n - 1:
+            lg_sens[k] = lg_sens[k - 1]
             break
+        rate = v_arr[-1]
         advance(tau, t_ads)
+        # Column sensor between actuator and wheel: what the wheel passes on, T_hm - J_w dd(delta).
+        lg_sens[k] = lg_thm[k] - j_wheel * (v_arr[-1] - rate) / dt
         # The vehicle sees the wheel angle averaged over its step (trapezoidal in each physics
         # step: a left-point hold would delay the steering by dt/2).
         delta_sum += 0.5 * (delta + q_arr[-1])

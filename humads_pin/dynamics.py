@@ -70,7 +70,8 @@ DEFAULT_DT_S = 1.0e-3
 MAX_DT_S = 2.0e-2
 
 
-#: Joint speed beyond which a run is declared diverged [rad/s] (human joints peak near 20 rad/s).
+#: Joint speed beyond which a run is declared diverged [rad/s]. ESTIMATE: several times the
+#: fastest human arm-joint speeds (of order 10-20 rad/s in throwing), far above steering.
 MAX_JOINT_SPEED_RADPS = 100.0
 
 #: Grip integration schemes: name -> (damping implicit, stiffness implicit).

@@ -209,13 +209,6 @@ class ModeResult:
     reference_random_rad: np.ndarray
     sim_time_s: float
     wall_time_s: float
-    #: K_P * J, K_D * J with J the fitted reflected inertia: the feedback-linearised PD alone.
-    pd_prediction: ArmImpedance = field(init=False)
-
-    def __post_init__(self) -> None:
-        j = self.fitted.inertia_kgm2
-        self.pd_prediction = ArmImpedance(j, self.gains.kd_per_s * j, self.gains.kp_per_s2 * j)
-
     def summary(self) -> dict[str, float | str]:
         f, r = self.fitted, self.reference
         return {
@@ -233,6 +226,19 @@ class ModeResult:
         }
 
 
+def validation_plant(dt_s: float = DEFAULT_DT_S) -> tuple[ArmWheelPlant, PostureTable]:
+    """The section III set-up: both arms, the free almost massless wheel, its posture table.
+
+    Raises InputError if dt is beyond the model's stability bound.
+    """
+    plant = ArmWheelPlant(load_model("arms_validation.urdf"), column=FREE_COLUMN,
+                          dt_s=check_dt(dt_s))
+    table = PostureTable(plant)
+    plant.set_state(np.r_[table.q_nominal, 0.0])
+    plant.check_step_stable()
+    return plant, table
+
+
 def run_mode(mode: str, spec: ValidationSpec, dt_s: float = DEFAULT_DT_S,
              plant: ArmWheelPlant | None = None, table: PostureTable | None = None) -> ModeResult:
     """Validate one driver mode: simulate both disturbances, fit eq. 8, compare."""
@@ -241,12 +247,8 @@ def run_mode(mode: str, spec: ValidationSpec, dt_s: float = DEFAULT_DT_S,
         raise InputError(f"no Pick & Cole reference for mode {mode!r}; "
                          f"the file has {', '.join(spec.references)}")
     dt = check_dt(dt_s)
-    if plant is None:
-        plant = ArmWheelPlant(load_model("arms_validation.urdf"), column=FREE_COLUMN, dt_s=dt)
-    if table is None:
-        table = PostureTable(plant)
-    plant.set_state(np.r_[table.q_nominal, 0.0])
-    plant.check_step_stable()
+    if plant is None or table is None:
+        plant, table = validation_plant(dt)
     j_wheel = plant.wheel_inertia_kgm2
     t0 = time.perf_counter()
     tp, up = pulse_torque(spec.disturbance, dt)

@@ -10,10 +10,12 @@ All are computed over the analysis window (after ``timing.settle_s``), from ever
   actuation effort = integral |tau| dt [N m s]; control stress = max |tau - tau_nom| [N m];
   control load quantity = integral |tau - tau_nom| dt [N m s].
 
-"Nominal" torque tau_nom (the paper's "average nominal joint torque", the 9.4 N m shoulder
-baseline "generated to keep the arm lifted against gravity"): the gravity torque of the joint in
-the nominal driving posture (zero steering angle, at rest, hands unloaded), the same for every
-condition and mode, so the stress and load measure what steering adds to holding the arms up.
+"Nominal" torque tau_nom, OUR INTERPRETATION of the paper's "average nominal joint torque" (its
+9.4 N m shoulder baseline is "generated to keep the arm lifted against gravity"): the gravity
+torque of the joint in the nominal driving posture (zero steering angle, at rest, hands
+unloaded), the same for every condition and mode, so stress and load measure what steering adds
+to holding the arms up. The other reading, the run's own time-mean torque, is reported too
+(``*_vs_mean_*`` keys); Table III uses the first.
 """
 
 from __future__ import annotations
@@ -45,6 +47,10 @@ def compute_metrics(run: RunResult) -> dict[str, float | bool]:
         "ads_saturated_time_s": float(dt * np.count_nonzero(t_ads >= limit * (1 - 1e-9)))
         if limit > 0 else 0.0,
         "peak_driver_torque_nm": float(np.abs(s["driver_torque"][w]).max()),
+        "peak_sensor_torque_nm": float(np.abs(s["sensor_torque"][w]).max()),
+        # Time the driver's reference spent beyond the soft reach limit (saturating).
+        "driver_reference_saturated_s": float(dt * np.count_nonzero(
+            np.abs(s["steering_ref_driver_raw"][w] - s["steering_ref_driver"][w]) > 1e-9)),
         "peak_right_hand_force_n": float(np.linalg.norm(s["right_hand_force_world"][w],
                                                         axis=1).max()),
     }
@@ -59,6 +65,10 @@ def compute_metrics(run: RunResult) -> dict[str, float | bool]:
         out[f"{key}_actuation_effort_nms"] = _integral(np.abs(tau), dt)
         out[f"{key}_control_stress_nm"] = float(dev.max())
         out[f"{key}_control_load_nms"] = _integral(dev, dt)
+        # Alternative reading of "average nominal torque": the run's own time-mean torque.
+        dev_mean = np.abs(tau - tau.mean())
+        out[f"{key}_control_stress_vs_mean_nm"] = float(dev_mean.max())
+        out[f"{key}_control_load_vs_mean_nms"] = _integral(dev_mean, dt)
         if not hands_on:  # no driver on the wheel: arm workload is not defined
             for k in [k for k in out if k.startswith(key) and "nominal" not in k]:
                 out[k] = float("nan")
@@ -87,6 +97,17 @@ PAPER_TABLE3: dict[str, dict[tuple[str, str], float]] = {
         ("right_elbow_control_stress_nm", (5.4, 1.4, 2.6, 0.8, 8.0, 5.3, 2.8, 1.3)),
         ("right_elbow_control_load_nms", (19.5, 6.5, 14.0, 2.2, 57.6, 30.1, 12.2, 6.1)),
     )
+}
+
+#: PAPER Table III's printed ranks (parentheses), same columns; they differ from ranks recomputed
+#: from the printed values where values tie (e.g. elbow effort, Conflict-II tense: printed 6).
+PAPER_TABLE3_RANKS: dict[str, tuple[int, ...]] = {
+    "right_shoulder_actuation_effort_nms": (7, 5, 6, 3, 4, 8, 1, 2),
+    "right_shoulder_control_stress_nm": (4, 6, 7, 8, 1, 2, 3, 5),
+    "right_shoulder_control_load_nms": (4, 6, 7, 8, 1, 2, 3, 5),
+    "right_elbow_actuation_effort_nms": (2, 7, 8, 5, 1, 3, 6, 4),
+    "right_elbow_control_stress_nm": (2, 6, 5, 8, 1, 3, 4, 7),
+    "right_elbow_control_load_nms": (3, 6, 4, 8, 1, 2, 5, 7),
 }
 
 #: PAPER section IV.C / V: peak lateral errors [m] (MC relaxed: 0.35 in IV.C, 0.34 in V).

@@ -46,8 +46,9 @@ def _init_worker(scenario: Scenario) -> None:
         _WORKER_MODELS["models"] = Models(scenario)
 
 
-def _run_one(scenario: Scenario, c: str, m: str) -> RunResult:
-    models = _WORKER_MODELS.get("models") or Models(scenario)
+def run_one(scenario: Scenario, c: str, m: str, models: Models | None = None) -> RunResult:
+    """One run with its metrics; in a pool worker, with the worker's models."""
+    models = models or _WORKER_MODELS.get("models") or Models(scenario)
     r = simulate(scenario, CONDITIONS[c], DRIVER_MODES[m], models)
     r.metrics = compute_metrics(r)
     return r
@@ -84,8 +85,7 @@ def run_study(scenario: Scenario, pairs: Sequence[tuple[str, str]], progress: bo
     if workers == 1:
         models = models or Models(scenario)
         for c, m in pairs:
-            r = simulate(scenario, CONDITIONS[c], DRIVER_MODES[m], models)
-            r.metrics = compute_metrics(r)
+            r = run_one(scenario, c, m, models)
             done.append(r)
             report(r)
         return list(done)
@@ -101,7 +101,7 @@ def run_study(scenario: Scenario, pairs: Sequence[tuple[str, str]], progress: bo
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
                                initargs=(scenario,))
     try:
-        futures = {pool.submit(_run_one, scenario, c, m): (c, m) for c, m in pairs}
+        futures = {pool.submit(run_one, scenario, c, m): (c, m) for c, m in pairs}
         for fut in as_completed(futures):
             r = fut.result()
             by_pair[futures[fut]] = r
@@ -167,7 +167,7 @@ def write_study(results: Sequence[RunResult], out: Path, figures: bool = True,
               help="Recorded reference trace, CSV columns time_s, speed_mps, lateral_m "
                    "(overrides the scenario's).")
 @click.option("--dt", "dt_s", type=float, default=None,
-              help="Physics step [s] (overrides the scenario's simulation.dt_s; default 0.001).")
+              help="Physics step [s] (overrides the scenario's simulation.dt_s; default 0.005).")
 @click.option("--out", "out_dir", type=click.Path(path_type=Path), default=None,
               help="Folder for overtake.h5, the figures (PNG) and table3.md.")
 @click.option("--json", "as_json", is_flag=True,

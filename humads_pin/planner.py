@@ -35,7 +35,8 @@ class PlannerParams:
     hand_weight: float = 1000.0
     elbow_weight: float = 1.0
     #: Elbow "hint" used once to pick the nominal swivel: below and outside the shoulder-grip
-    #: line, as a relaxed driver lets the elbows hang [m], thorax frame, right arm (mirrored left).
+    #: line, as a relaxed driver lets the elbows hang [m], thorax frame, right arm (mirrored
+    #: left). ESTIMATE: only its direction matters; it selects the swivel, not the posture.
     elbow_hint_right_m: tuple[float, float, float] = (0.15, -0.30, -0.60)
     #: Grid of steering angles [rad]. Beyond about +/-100 deg a 3+1-DOF arm can no longer keep
     #: both hands on the rim without hand-over-hand steering, which the model does not do.
@@ -44,6 +45,10 @@ class PlannerParams:
     grid_step_rad: float = math.radians(1.0)
     #: Largest hand-to-rim distance accepted on the grid [m].
     hand_tolerance_m: float = 1.0e-3
+    #: Fraction of the grid's reach where the driver's reference starts to saturate smoothly
+    #: (C2, tanh) towards the reach limit. ESTIMATE: 85 %, so references within +/-85 deg pass
+    #: unchanged and the planner's derivatives never jump.
+    reach_soft_fraction: float = 0.85
 
     def __post_init__(self) -> None:
         if not (self.hand_weight > 0 and self.elbow_weight > 0):
@@ -53,7 +58,7 @@ class PlannerParams:
 
 
 class MarkerIK:
-    """Weighted least-squares IK on the arm joints at a given wheel angle (Gauss-Newton)."""
+    """Weighted least-squares IK on the arm joints at a given wheel angle (Levenberg-Marquardt)."""
 
     def __init__(self, plant: ArmWheelPlant, params: PlannerParams) -> None:
         self.plant = plant
@@ -175,7 +180,11 @@ class PostureTable:
         self._x0 = float(grid[0])
         self._h = float(p.grid_step_rad)
         self._nint = grid.size - 1
-        self._spline = spline
+        reach = min(-grid[0], grid[-1])
+        self._soft_a = p.reach_soft_fraction * reach
+        self._soft_w = reach - self._soft_a
+        #: Where the driver's reference starts to saturate [rad].
+        self.reach_soft_start_rad = self._soft_a
 
     def evaluate(self, delta_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, dq/d delta, d2q/d delta2) at a steering angle."""
@@ -191,10 +200,23 @@ class PostureTable:
         i = min(int(u), self._nint - 1)
         return i, delta_rad - (self._x0 + i * self._h)
 
-    def clamp(self, delta_rad: float) -> float:
-        """The steering angle limited to the table: the reach of hands that stay on the rim."""
-        lo, hi = self._x0, self._x0 + self._nint * self._h
-        return lo if delta_rad < lo else (hi if delta_rad > hi else delta_rad)
+    def soft_limit(self, delta: float, delta_dot: float, delta_ddot: float
+                   ) -> tuple[float, float, float]:
+        """The reference saturated smoothly at the hands' reach, with consistent derivatives.
+
+        Identity within +/- a (a = reach_soft_fraction x reach); beyond, a + w tanh((|d| - a)/w)
+        with w = reach - a, which approaches the reach but never leaves the table; C2 at a.
+        """
+        a = self._soft_a
+        if -a <= delta <= a:
+            return delta, delta_dot, delta_ddot
+        w = self._soft_w
+        sgn = 1.0 if delta > 0.0 else -1.0
+        th = math.tanh((abs(delta) - a) / w)
+        sech2 = 1.0 - th * th
+        d2 = -2.0 * sech2 * th / w * sgn
+        return (sgn * (a + w * th), sech2 * delta_dot,
+                d2 * delta_dot * delta_dot + sech2 * delta_ddot)
 
     def desired(self, delta_r: float, delta_r_dot: float, delta_r_ddot: float) -> np.ndarray:
         """Rows q_d, q_d_dot, q_d_ddot (3 x n) for a reference angle and its derivatives.

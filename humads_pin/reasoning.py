@@ -1,7 +1,7 @@
 """Driving task reasoning (paper Sec. II.A, eqs. 1 and 2), shared by the driver and the ADS.
 
 Each of the two agents owns a :class:`TaskReasoning` with its own :class:`ReasoningParams` and
-desired lateral path; the outer loop calls :meth:`TaskReasoning.update` once per physics step.
+desired lateral path; the outer loop calls :meth:`TaskReasoning.update` once per outer step (20 ms).
 
 Longitudinal, eq. 1 (Saigo's car-following law)::
 
@@ -183,7 +183,6 @@ class TaskReasoning:
         "_y_of_t",
         "delta_sw_r_rad",
         "dt_s",
-        "lateral_deviation_m",
         "params",
         "pedal_pct",
     )
@@ -210,7 +209,7 @@ class TaskReasoning:
         # Twice the delay, so steering_reference_derivatives works for any half width up to tau_sw.
         self._steer = DelayLine(dt_s, 2.0 * self._tau_sw)
         self._t_prev: float | None = None
-        self.pedal_pct = self.delta_sw_r_rad = self.lateral_deviation_m = math.nan
+        self.pedal_pct = self.delta_sw_r_rad = math.nan
 
     def update(
         self, t_s: float, x_m: float, y_m: float, psi_rad: float, beta_rad: float, speed_mps: float
@@ -236,7 +235,7 @@ class TaskReasoning:
                 f"at t={t_s!r} s: non-finite reasoning output pedal={raw!r} %, "
                 f"delta_sw_r={steer!r} rad"
             )
-        self.pedal_pct, self.delta_sw_r_rad, self.lateral_deviation_m = pedal, steer, y_srm
+        self.pedal_pct, self.delta_sw_r_rad = pedal, steer
         return ReasoningOutput(pedal, steer)
 
     def steering_reference_derivatives(self, half_width_s: float) -> tuple[float, float, float]:

@@ -124,32 +124,26 @@ class ReferenceTrace:
                 f"allowed [{self._t0}, {self._t1}] s"
             )
 
-    def lateral(self, t: float | np.ndarray) -> float | np.ndarray:
-        """Desired lateral position [m] at reference time ``t`` [s]."""
+    def _query(self, t: float | np.ndarray, scalar, vector) -> float | np.ndarray:
+        """Evaluate at a float (fast pure-Python spline) or an array (scipy), range-checked."""
         if isinstance(t, float | int):
             if not (self._t0 - _RANGE_TOL_S <= t <= self._t1 + _RANGE_TOL_S):
                 self._check(t)
-            return self._lat1(t)
+            return scalar(t)
         self._check(t)
-        return self._lat(t)
+        return vector(t)
+
+    def lateral(self, t: float | np.ndarray) -> float | np.ndarray:
+        """Desired lateral position [m] at reference time ``t`` [s]."""
+        return self._query(t, self._lat1, self._lat)
 
     def speed(self, t: float | np.ndarray) -> float | np.ndarray:
         """Reference speed [m/s] at reference time ``t`` [s]."""
-        if isinstance(t, float | int):
-            if not (self._t0 - _RANGE_TOL_S <= t <= self._t1 + _RANGE_TOL_S):
-                self._check(t)
-            return self._spd1(t)
-        self._check(t)
-        return self._spd(t)
+        return self._query(t, self._spd1, self._spd)
 
     def position(self, t: float | np.ndarray) -> float | np.ndarray:
         """Reference position [m] at ``t`` [s]: integral of speed, 0 at the first sample."""
-        if isinstance(t, float | int):
-            if not (self._t0 - _RANGE_TOL_S <= t <= self._t1 + _RANGE_TOL_S):
-                self._check(t)
-            return self._pos1(t) - self._x0
-        self._check(t)
-        return self._pos(t) - self._x0
+        return self._query(t, self._pos1, self._pos) - self._x0
 
 
 @dataclass(frozen=True)

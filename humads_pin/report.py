@@ -11,6 +11,7 @@ from humads_pin.conditions import CONDITIONS, STUDY_CONDITIONS
 from humads_pin.metrics import (
     PAPER_PEAK_LATERAL_ERROR_M,
     PAPER_TABLE3,
+    PAPER_TABLE3_RANKS,
     TABLE3_ROWS,
     descending_ranks,
 )
@@ -41,7 +42,9 @@ def table3_markdown(runs: Sequence[RunResult]) -> str:
     for key, joint, label, unit in TABLE3_ROWS:
         ours = [float(by[c].metrics[key]) for c in cols]
         paper = [float(PAPER_TABLE3[key][c]) for c in cols]
-        ro, rp = descending_ranks(ours), descending_ranks(paper)
+        ro = descending_ranks(ours)
+        # The paper's printed ranks when all its columns are shown, else recomputed.
+        rp = list(PAPER_TABLE3_RANKS[key]) if len(cols) == 8 else descending_ranks(paper)
         cells = [f"**{_cell(o)}** ({a}) / {_cell(p)} ({b})"
                  for o, a, p, b in zip(ours, ro, paper, rp, strict=True)]
         lines.append(f"| {joint} | {label} [{unit}] | " + " | ".join(cells) + " |")

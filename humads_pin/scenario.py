@@ -65,20 +65,21 @@ class TimingParams:
 #: Default physics step of the overtaking study [s].
 OVERTAKE_DT_S = 5.0e-3
 
-#: Longest outer-loop step [s]: a tenth of the shortest reasoning delay we ship (tau_sw 0.05 s
-#: of Conflict-II) keeps the delays and the reference derivatives resolved.
+#: Longest outer-loop step [s]: 0.4 of the shortest reasoning delay we ship (tau_sw 0.05 s of
+#: Conflict-II) and equal to the reference-derivative half width, so the delays and the
+#: reference derivatives stay resolved (convergence: docs/performance.md).
 MAX_OUTER_DT_S = 0.02
 
 
 @dataclass(frozen=True)
 class SimulationParams:
     #: Physics step [s] of the arm-wheel core (and of the ADS actuator and planner). 5 ms keeps
-    #: every study metric within 0.3 % of a 0.5 ms run (docs/performance.md) and the stiffest
-    #: grip mode (20 Hz) at omega dt = 0.6.
+    #: every study metric within 0.72 % of a run at a tenth of both steps (docs/performance.md)
+    #: and the stiffest grip mode (20 Hz) at omega dt = 0.6.
     dt_s: float = OVERTAKE_DT_S
     #: Half width of the central differences giving the steering reference's rate and
-    #: acceleration for the planner [s]. ESTIMATE: 20 ms smooths the 1 ms sampling of the
-    #: reasoning while adding no lag (the reference is already delayed by tau_sw >= 20 ms).
+    #: acceleration for the planner [s]. ESTIMATE: 20 ms, one outer step, adds no lag (the
+    #: reference is already delayed by tau_sw >= 20 ms, checked at load).
     reference_derivative_half_width_s: float = 0.02
     #: Integration of the grip spring-dampers, a key of dynamics.GRIP_SCHEMES.
     grip_scheme: str = "imex"
@@ -122,6 +123,17 @@ class Scenario:
     grip: GripParams = field(default_factory=GripParams)
     #: Where the file came from (not a parameter).
     source: str = field(default="<defaults>", compare=False)
+
+    def __post_init__(self) -> None:
+        # The planner and the ADS actuator differentiate the delayed steering references over
+        # +/- half width; those samples exist only if the delay is at least that long.
+        hw = self.simulation.reference_derivative_half_width_s
+        for where, r in (("driver", self.driver), ("ads.conflict2_reasoning",
+                                                    self.ads.conflict2_reasoning)):
+            if r.steering_delay_s < hw:
+                raise InputError(f"{where}.steering_delay_s={r.steering_delay_s!r} is invalid: "
+                                 f"allowed values are >= simulation."
+                                 f"reference_derivative_half_width_s = {hw:g} s")
 
     def reference_trace(self) -> ReferenceTrace:
         """The reference, long enough for the run plus the driver's gaze time."""

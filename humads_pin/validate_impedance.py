@@ -9,29 +9,19 @@ import numpy as np
 
 from humads_pin.cli_util import dump_json, run
 from humads_pin.controller import DRIVER_MODES
-from humads_pin.dynamics import DEFAULT_DT_S, FREE_COLUMN, ArmWheelPlant, check_dt, load_model
-from humads_pin.impedance import ModeResult, load_validation_spec, run_mode
+from humads_pin.dynamics import DEFAULT_DT_S, ArmWheelPlant, check_dt
+from humads_pin.impedance import ModeResult, load_validation_spec, run_mode, validation_plant
 from humads_pin.planner import PostureTable
 from humads_pin.results import Signal, prepare_output_dir, save_figure, write_hdf5
 
 MODE_CHOICES = (*DRIVER_MODES, "both")
 
 
-def prepare(dt_s: float = DEFAULT_DT_S) -> tuple[ArmWheelPlant, PostureTable]:
-    """The validation plant and its posture table; raises InputError if dt is unstable."""
-    plant = ArmWheelPlant(load_model("arms_validation.urdf"), column=FREE_COLUMN,
-                          dt_s=check_dt(dt_s))
-    table = PostureTable(plant)
-    plant.set_state(np.r_[table.q_nominal, 0.0])
-    plant.check_step_stable()
-    return plant, table
-
-
 def validate(modes: list[str], dt_s: float = DEFAULT_DT_S, spec_path: Path | None = None,
              prepared: tuple[ArmWheelPlant, PostureTable] | None = None) -> list[ModeResult]:
     """Run the validation for each mode, sharing one plant and posture table."""
     spec = load_validation_spec(spec_path)
-    plant, table = prepared or prepare(dt_s)
+    plant, table = prepared or validation_plant(dt_s)
     return [run_mode(m, spec, dt_s, plant, table) for m in modes]
 
 
@@ -41,7 +31,6 @@ def plot(results: list[ModeResult]):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
     fig, axes = plt.subplots(len(results), 2, figsize=(11, 3.4 * len(results)), squeeze=False)
     for row, r in zip(axes, results, strict=True):
@@ -138,7 +127,7 @@ def main(mode: str, dt_s: float, out_dir: Path | None, as_json: bool,
     """Fit eq. 8 (J_hm, B_hm, K_hm) to the simulated arms and compare with Pick & Cole."""
     check_dt(dt_s)
     load_validation_spec(spec_path)
-    prepared = prepare(dt_s)  # every input is checked before the output folder is touched
+    prepared = validation_plant(dt_s)  # every input is checked before the output folder is touched
     out = prepare_output_dir(out_dir) if out_dir is not None else None
     modes = list(DRIVER_MODES) if mode == "both" else [mode]
     modes.sort(key=lambda m: m != "relaxed")

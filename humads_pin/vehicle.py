@@ -189,7 +189,7 @@ def state_space(
 class Vehicle:
     """Bicycle model with pedal-driven speed, integrated by fixed-step classical RK4.
 
-    RK4 because the outer loop runs at the physics step (~1 ms) where its 4th-order error is
+    RK4 because at the outer-loop step (20 ms; lambda dt ~ 0.3 at 11 m/s) its 4th-order error is
     negligible, and it needs no Jacobian; the only stiff modes are the lateral ones at very low
     speed (|lambda| ~ 330/V 1/s for the default car), which :meth:`step` checks against the RK4
     stability limit. The state is held as plain Python floats: for six states that is several times

@@ -54,3 +54,19 @@ def test_torque_balance_of_the_wheel(study):
     # The implicit grip damping acts on v+ rather than v, hence a small, not a zero, residual.
     scale = np.abs(s["driver_torque"]).max()
     assert np.abs(j * acc - total).max() < 0.01 * scale
+
+
+def test_conflict1_ads_steers_back_to_its_lane(study):
+    """Conflict-I: the ADS wants its starting lane, so whenever the car is well left of it the
+    ADS reference steers right (negative) and its torque pushes the wheel right."""
+    for mode in ("tense", "relaxed"):
+        s = study[("conflict1", mode)].signals
+        left = s["y"] - s["y"][0] > 0.5
+        assert left.any()
+        assert (s["ads_torque"][left] < 0).mean() > 0.9
+
+
+def test_ads_off_logs_no_ads_reference(study):
+    s = study[("mc", "tense")].signals
+    assert np.isnan(s["steering_ref_ads"]).all()
+    assert (s["ads_torque"] == 0).all()

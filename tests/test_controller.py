@@ -41,6 +41,44 @@ def test_desired_rim_force_pushes_towards_reference(driver_model, posture_table)
         assert float(fd @ t) == pytest.approx(-TENSE.kgs_n_per_rad * 0.1)
 
 
+@pytest.mark.parametrize("gains", [RELAXED, TENSE])
+def test_driver_turns_free_wheel_to_the_reference(validation_model, validation_table, gains):
+    """Closed loop on the free validation wheel: with q_d planned for delta_r = 0.1 rad the
+    driver turns the wheel there; the hands first push it (T_hm > 0), later brake it."""
+    from humads_pin.dynamics import FREE_COLUMN
+
+    plant = ArmWheelPlant(validation_model, column=FREE_COLUMN)
+    plant.set_state(np.r_[validation_table.q_nominal, 0.0])
+    ctrl = MotionController(plant, gains)
+    q_d, v_d, a_d = validation_table.desired(0.1, 0.0, 0.0)
+    t_hm = []
+    for _ in range(4000):  # 4 s
+        plant.compute()
+        t_hm.append(plant.hand_torque_on_wheel_nm)
+        plant.advance(ctrl.torque(q_d, v_d, a_d, 0.1))
+    assert plant.q[-1] == pytest.approx(0.1, abs=0.005)
+    assert min(t_hm[1:30]) > 0.0  # the first 30 ms: accelerating the wheel towards +0.1 rad
+
+
+def test_tense_force_loop_pulls_towards_the_reference(validation_model, validation_table):
+    """Posture held at zero, reference at 0.1 rad: only the force loop (eq. 6) wants to turn,
+    so the tense wheel settles strictly between; the relaxed wheel does not move."""
+    from humads_pin.dynamics import FREE_COLUMN
+
+    final = {}
+    for gains in (RELAXED, TENSE):
+        plant = ArmWheelPlant(validation_model, column=FREE_COLUMN)
+        plant.set_state(np.r_[validation_table.q_nominal, 0.0])
+        ctrl = MotionController(plant, gains)
+        zero = np.zeros(8)
+        for _ in range(3000):
+            plant.compute()
+            plant.advance(ctrl.torque(validation_table.q_nominal, zero, zero, 0.1))
+        final[gains.name] = plant.q[-1]
+    assert abs(final["relaxed"]) < 1e-6
+    assert 0.005 < final["tense"] < 0.1
+
+
 def test_relaxed_has_no_force_feedback():
     assert RELAXED.kf == 0 and RELAXED.kgs_n_per_rad == 0  # PAPER Table I
 

@@ -81,34 +81,43 @@ def test_column_torque_sensor_is_the_wheel_share_of_grip_forces(driver_model):
         -(col.stiffness_nm_per_rad * q[-1] + col.damping_nms_per_rad * v[-1]))
 
 
-def _passive_energy_error(model, q0, dt, duration=3.0):
+def _passive_energy_error(model, q0, dt, duration=4.0):
+    """|E(t) - E(0)| worst over each half of the run, and the largest kinetic energy reached."""
     plant = ArmWheelPlant(model, grip=GripParams(5000.0, 0.0), column=ColumnParams(7.5, 0.0),
                           dt_s=dt)
     plant.set_state(q0)
-    e0 = plant.energy_j()
-    worst = 0.0
+    e0 = plant.energy_j()["total"]
+    worst = [0.0, 0.0]
+    ke_max = 0.0
     zero = np.zeros(plant.n_arm)
-    for i in range(round(duration / dt)):
+    n = round(duration / dt)
+    for i in range(n):
         plant.compute()
         plant.advance(zero)
         if i % 5 == 0:
-            worst = max(worst, abs(plant.energy_j()["total"] - e0["total"]))
-    return worst, e0
+            e = plant.energy_j()
+            half = 2 * i // n
+            worst[half] = max(worst[half], abs(e["total"] - e0))
+            ke_max = max(ke_max, e["kinetic"])
+    return worst, ke_max
 
 
 def test_passive_energy_conserved_and_converges(driver_model, posture_table):
-    """Controller off, no damping: the arms fall onto the springs; energy is conserved to O(dt).
+    """Controller off, no damping: the arms fall onto the springs; symplectic Euler keeps the
+    energy error bounded (no drift) and O(dt).
 
     Start with the wheel turned 0.05 rad (grip springs stretched ~1 cm) and the arms unsupported,
-    so gravity, spring and kinetic energy all exchange.
+    so gravity, spring and kinetic energy all exchange (~0.6 J set in motion).
     """
     q0 = np.r_[posture_table.q_nominal, 0.05]
-    err1, e0 = _passive_energy_error(driver_model, q0, 1e-3)
-    exchanged = abs(e0["grip"]) + abs(e0["column"]) + 5.0  # +5 J: the arms drop a few cm
-    # Stated tolerance: 1 % of the energy that changes form, at the default 1 ms step.
-    assert err1 < 0.01 * exchanged
-    err4, _ = _passive_energy_error(driver_model, q0, 2.5e-4)
-    assert err4 < 0.5 * err1  # first-order scheme: ~4x smaller expected
+    (first, second), ke_max = _passive_energy_error(driver_model, q0, 1e-3)
+    assert ke_max > 0.3  # energy really is set in motion [J]
+    # Stated tolerance at 1 ms: 7 % of the kinetic energy reached (the stiff, undamped grip
+    # mode at omega dt = 0.12 dominates the error), and no growth over the second half.
+    assert max(first, second) < 0.07 * ke_max
+    assert second < 1.5 * first
+    (f4, s4), _ = _passive_energy_error(driver_model, q0, 2.5e-4)
+    assert max(f4, s4) < 0.5 * max(first, second)  # first order: ~4x smaller expected
 
 
 def test_gravity_compensation_holds_still(driver_model, posture_table):

@@ -83,3 +83,24 @@ def test_nrmse_definition():
     x = np.sin(np.linspace(0, 10, 100))
     assert nrmse(x, x) == 0.0
     assert nrmse(2 * x, x) == pytest.approx(1.0)
+
+
+def test_fit_matches_operational_space_prediction(results, validation_model, validation_table):
+    """Rigid grips + feedback-linearised PD predict the wheel impedance from Pinocchio alone:
+    J_refl = sum_hands r^2 t^T Lambda t (Lambda = (J M^-1 J^T)^-1, the hand's operational-space
+    inertia), K = K_P J_refl, B = K_D J_refl. The fit must agree, the grips being stiff."""
+    from humads_pin.dynamics import FREE_COLUMN, ArmWheelPlant
+
+    plant = ArmWheelPlant(validation_model, column=FREE_COLUMN)
+    plant.set_state(np.r_[validation_table.q_nominal, 0.0])
+    plant.compute()
+    m_inv = np.linalg.inv(plant.mass_matrix[:8, :8])
+    j_refl = 0.0
+    for rows in (slice(0, 3), slice(3, 6)):
+        jh = plant.hand_jacobians_arm[rows]
+        u = plant.rim_jacobians[rows, plant.wheel_idx]  # r t
+        j_refl += u @ np.linalg.solve(jh @ m_inv @ jh.T, u)
+    r = results["relaxed"]
+    assert r.fitted.stiffness_nm_per_rad == pytest.approx(r.gains.kp_per_s2 * j_refl, rel=0.05)
+    assert r.fitted.damping_nms_per_rad == pytest.approx(r.gains.kd_per_s * j_refl, rel=0.05)
+    assert r.fitted.inertia_kgm2 == pytest.approx(j_refl, rel=0.10)

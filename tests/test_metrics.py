@@ -44,6 +44,11 @@ def test_indicators_match_closed_forms():
     assert mt["right_elbow_control_load_nms"] == pytest.approx(0.0)
     assert mt["peak_lateral_error_m"] == pytest.approx(0.1, rel=1e-4)
     assert mt["ads_saturated"] and mt["peak_ads_torque_nm"] == 5.0
+    # |10 sin t| >= 5 where |sin t| >= 1/2: counted independently of the limit logic.
+    t = r.signals["time"]
+    w = t >= 2.0
+    assert mt["ads_saturated_time_s"] == pytest.approx(
+        1e-3 * np.count_nonzero(np.abs(np.sin(t[w])) >= 0.5), abs=2e-3)
     # The 5 N spike at t = 0.1 s is in the settling window and must not count.
     assert mt["peak_right_hand_force_n"] == pytest.approx(3.0)
 

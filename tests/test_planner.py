@@ -64,3 +64,25 @@ def test_nominal_posture_is_a_driving_posture(driver_model, posture_table):
     q = dict(zip(plant.arm_joint_names, posture_table.q_nominal, strict=True))
     assert 100 < 180 - math.degrees(q["r_elbow_flexion"]) < 140
     assert 15 < math.degrees(q["r_shoulder_flexion"]) < 60
+
+
+def test_soft_reach_limit_is_smooth_and_bounded(posture_table):
+    """Identity inside the soft zone, never beyond the table, derivatives by finite differences."""
+    a = posture_table.reach_soft_start_rad
+    reach = posture_table.grid_rad[-1]
+    assert posture_table.soft_limit(0.5 * a, 0.3, -0.2) == (0.5 * a, 0.3, -0.2)
+    xs = np.linspace(-3 * reach, 3 * reach, 2001)
+    ys = np.array([posture_table.soft_limit(x, 1.0, 0.0)[0] for x in xs])
+    assert np.abs(ys).max() < reach and np.all(np.diff(ys) > 0)
+    h = 1e-6
+    for x in (a - 1e-3, a + 1e-4, a + 0.2, -a - 0.3, 2.5):
+        y, d1, d2 = posture_table.soft_limit(x, 1.0, 0.0)  # rate 1 -> d1 = f', d2 = f''
+        yp, d1p, _ = posture_table.soft_limit(x + h, 1.0, 0.0)
+        ym, d1m, _ = posture_table.soft_limit(x - h, 1.0, 0.0)
+        assert d1 == pytest.approx((yp - ym) / (2 * h), abs=1e-6)
+        assert d2 == pytest.approx((d1p - d1m) / (2 * h), abs=1e-4)
+    # Chain rule with a rate and an acceleration: d/dt f(x(t)) and d2/dt2.
+    x, w, acc = a + 0.1, 0.7, -0.4
+    _, d1, d2 = posture_table.soft_limit(x, 1.0, 0.0)
+    _, v, ac = posture_table.soft_limit(x, w, acc)
+    assert v == pytest.approx(d1 * w) and ac == pytest.approx(d2 * w * w + d1 * acc)
