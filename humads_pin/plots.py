@@ -8,6 +8,7 @@ import numpy as np
 
 from humads_pin.closed_loop import RunResult
 from humads_pin.conditions import CONDITIONS
+from humads_pin.metrics import PAPER_TABLE3
 
 COLOURS = {"mc": "tab:gray", "no_conflict": "tab:green", "conflict1": "tab:red",
            "conflict2": "tab:orange", "ads_only": "tab:blue"}
@@ -130,7 +131,19 @@ def fig13_workload(runs):
         for ax, (k, lab) in zip(row, keys, strict=True):
             vals = [r.metrics[f"{joint}_{k}"] for r in drv]
             ax.bar(range(len(drv)), vals, color=[COLOURS[r.condition] for r in drv],
-                   hatch=None, edgecolor="k", lw=0.5)
+                   hatch=None, edgecolor="k", lw=0.5, label="humads-pin")
+            # The paper's Table III beside ours; off-scale values (the elbow's 1335) are clipped.
+            paper = PAPER_TABLE3.get(f"{joint}_{k}", {})
+            top = 1.6 * max(vals)
+            xs = [i for i, r in enumerate(drv) if (r.condition, r.mode) in paper]
+            ps = [paper[(drv[i].condition, drv[i].mode)] for i in xs]
+            ax.plot(xs, [min(v, top) for v in ps], "kD", ms=5, label="paper")
+            for i, v in zip(xs, ps, strict=True):
+                if v > top:
+                    ax.annotate(f"{v:g}", (i, top), ha="center", va="bottom", fontsize=7)
+            ax.set_ylim(0, 1.15 * max([*vals, *(min(v, top) for v in ps)]))
+            if joint == "right_shoulder" and k == keys[0][0]:
+                ax.legend(fontsize=7)
             ax.set_xticks(range(len(drv)), labels, fontsize=7, rotation=45, ha="right")
             ax.set_title(f"{joint.replace('_', ' ')}: {lab}", fontsize=9)
             ax.grid(axis="y", alpha=0.3)
