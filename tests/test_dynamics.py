@@ -157,3 +157,18 @@ def test_bad_dt_rejected(bad):
 def test_bad_grip_rejected():
     with pytest.raises(InputError, match="stiffness"):
         GripParams(-5.0, 100.0)
+
+
+def test_divergence_stops_with_time_and_signal(validation_model, validation_table):
+    """An explicit grip on the almost massless wheel at 1 ms is unstable (damping rate ~7000 1/s):
+    the run must stop with an error naming the time and the joint, not write garbage."""
+    from humads_pin.dynamics import FREE_COLUMN
+    from humads_pin.errors import SimulationError
+
+    plant = ArmWheelPlant(validation_model, column=FREE_COLUMN, grip_scheme="explicit")
+    plant.set_state(np.r_[validation_table.q_nominal, 0.01])
+    with pytest.raises(SimulationError, match=r"diverged at t=0\.\d+ s: joint \w+ velocity"):
+        for _ in range(2000):
+            plant.compute()
+            plant.advance(plant.nle[: plant.n_arm])
+    assert plant.t_s < 2.0
