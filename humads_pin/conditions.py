@@ -10,7 +10,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from humads_pin.errors import InputError
+from humads_pin.errors import lookup
 
 if TYPE_CHECKING:
     from humads_pin.reasoning import ReasoningParams
@@ -55,8 +55,4 @@ STUDY_CONDITIONS = ("mc", "no_conflict", "conflict1", "conflict2")
 
 
 def condition(name: str) -> Condition:
-    try:
-        return CONDITIONS[name]
-    except KeyError:
-        raise InputError(f"condition {name!r} is unknown: allowed values are "
-                         f"{', '.join(CONDITIONS)}") from None
+    return lookup(CONDITIONS, name, "condition")

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from humads_pin.dynamics import ArmWheelPlant
-from humads_pin.errors import InputError
+from humads_pin.errors import lookup
 
 
 @dataclass(frozen=True)
@@ -45,11 +45,7 @@ DRIVER_MODES: dict[str, DriverGains] = {g.name: g for g in (TENSE, RELAXED)}
 
 
 def driver_mode(name: str) -> DriverGains:
-    try:
-        return DRIVER_MODES[name]
-    except KeyError:
-        raise InputError(f"mode {name!r} is unknown: allowed values are "
-                         f"{', '.join(DRIVER_MODES)}") from None
+    return lookup(DRIVER_MODES, name, "mode")
 
 
 class MotionController:

@@ -28,7 +28,7 @@ import pinocchio as pin
 from scipy.linalg.lapack import dposv as _dposv
 
 from humads_pin.body import ARM_JOINTS, HAND_FRAMES, RIM_FRAMES, WHEEL_JOINT, urdf_dir
-from humads_pin.errors import InputError, SimulationError, check_positive
+from humads_pin.errors import InputError, SimulationError, check_positive, lookup
 
 
 @dataclass(frozen=True)
@@ -131,13 +131,10 @@ class ArmWheelPlant:
         self.grip = grip or GripParams()
         self.column = column or ColumnParams()
         self.dt_s = check_dt(dt_s)
-        if grip_scheme not in GRIP_SCHEMES:
-            raise InputError(f"grip scheme {grip_scheme!r} is unknown: allowed values are "
-                             f"{', '.join(GRIP_SCHEMES)}")
         self.grip_scheme = grip_scheme
         #: False detaches the hands from the rim (no grip forces): the hands-off ADS-only mode.
         self.hands_on = hands_on
-        self._implicit_c, self._implicit_k = GRIP_SCHEMES[grip_scheme]
+        self._implicit_c, self._implicit_k = lookup(GRIP_SCHEMES, grip_scheme, "grip scheme")
         if model.nq != model.nv:
             raise InputError("the driver model must have one coordinate per joint (revolute only)")
         names = [model.names[i] for i in range(1, model.njoints)]

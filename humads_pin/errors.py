@@ -6,6 +6,11 @@ Anything a user can cause (bad option, bad file, bad parameter) raises a subclas
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import TypeVar
+
+_T = TypeVar("_T")
+
 
 class HumadsError(Exception):
     """Base class of every error humads-pin raises on purpose."""
@@ -31,3 +36,12 @@ def check_positive(name: str, value: float, *, allow_zero: bool = False) -> floa
         bound = ">= 0" if allow_zero else "> 0"
         raise InputError(f"{name}={value!r} is invalid: allowed values are finite and {bound}")
     return v
+
+
+def lookup(registry: Mapping[str, _T], name: str, what: str) -> _T:
+    """``registry[name]``, or an InputError naming the value and the allowed ones."""
+    try:
+        return registry[name]
+    except KeyError:
+        raise InputError(f"{what} {name!r} is unknown: allowed values are "
+                         f"{', '.join(registry)}") from None
