@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -91,7 +93,7 @@ class GridSampled:
 
     __slots__ = ("_f", "_inv_dt", "_t0", "_values")
 
-    def __init__(self, f, t0_s: float, dt_s: float, t1_s: float) -> None:
+    def __init__(self, f: Callable[[Any], Any], t0_s: float, dt_s: float, t1_s: float) -> None:
         n = int(math.floor((t1_s - t0_s) / dt_s + 1e-9)) + 1
         self._values = np.asarray(f(t0_s + dt_s * np.arange(n)), dtype=float).tolist()
         self._f, self._t0, self._inv_dt = f, t0_s, 1.0 / dt_s
@@ -141,15 +143,15 @@ def simulate(scenario: Scenario, cond: Condition, gains: DriverGains,
     table = models.table
     plant.set_state(np.r_[table.q_nominal, 0.0])
     ctrl = MotionController(plant, gains)
-    vehicle = Vehicle(scenario.vehicle, speed_mps=trace.speed(t0), x_m=trace.position(t0),
-                      y_m=trace.lateral(t0))
+    vehicle = Vehicle(scenario.vehicle, speed_mps=float(trace.speed(t0)),
+                      x_m=float(trace.position(t0)), y_m=float(trace.lateral(t0)))
     every = sim.outer_every
     dt_out = dt * every
     t_end = t0 + scenario.timing.duration_s + dt_out
     lat, pos, spd = (GridSampled(f, t0, dt_out, min(trace.t_end_s, t_end + 1.0))
                      for f in (trace.lateral, trace.position, trace.speed))
     driver = TaskReasoning(scenario.driver, dt_out, lat, pos, spd)
-    y_lane = trace.lateral(t0)
+    y_lane = float(trace.lateral(t0))
     ads_path = (lambda _t: y_lane) if cond.ads_keeps_lane else lat
     ads_params = cond.ads_reasoning(scenario)
     # An ADS with the driver's reasoning and path computes exactly the driver's references:

@@ -68,6 +68,16 @@ class ReferenceTrace:
     speed_mps: np.ndarray  # [m/s], > 0
     lateral_m: np.ndarray  # [m], left positive
     x_m: np.ndarray = field(init=False)  # [m], integral of speed from time_s[0]
+    # Derived in __post_init__: splines (vector and fast scalar forms) and the valid range.
+    _lat: CubicSpline = field(init=False, repr=False)
+    _spd: CubicSpline = field(init=False, repr=False)
+    _pos: PPoly = field(init=False, repr=False)
+    _lat1: _ScalarPPoly = field(init=False, repr=False)
+    _spd1: _ScalarPPoly = field(init=False, repr=False)
+    _pos1: _ScalarPPoly = field(init=False, repr=False)
+    _x0: float = field(init=False, repr=False)
+    _t0: float = field(init=False, repr=False)
+    _t1: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         arrays = {}

@@ -196,7 +196,7 @@ def _convert(value: Any, tp: Any, where: str) -> Any:
     return value
 
 
-def from_mapping(cls: type, data: dict[str, Any], where: str) -> Any:
+def from_mapping(cls: Any, data: dict[str, Any], where: str) -> Any:
     """Build dataclass ``cls`` from ``data``, rejecting unknown keys with a suggestion."""
     hints = typing.get_type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls) if f.init and f.name != "source"]

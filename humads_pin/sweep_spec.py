@@ -33,7 +33,7 @@ import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -197,7 +197,7 @@ def _fields(cls: type) -> dict[str, Any]:
             if f.init and not (cls is Scenario and f.name in LABEL_FIELDS)}
 
 
-def _leaves(cls: type, prefix: str = "") -> list[str]:
+def _leaves(cls: Any, prefix: str = "") -> list[str]:
     out = []
     for name, tp in _fields(cls).items():
         out += _leaves(tp, f"{prefix}{name}.") if dataclasses.is_dataclass(tp) else \
@@ -205,17 +205,18 @@ def _leaves(cls: type, prefix: str = "") -> list[str]:
     return out
 
 
-def _level_names(cls: type, prefix: str) -> list[str]:
+def _level_names(cls: Any, prefix: str) -> list[str]:
     return [f"{prefix}{n}.*" if dataclasses.is_dataclass(tp) else prefix + n
             for n, tp in _fields(cls).items()]
 
 
-def _collect(table: Mapping[str, Any], cls: type, prefix: str, where: str
+def _collect(table: Mapping[str, Any], cls: Any, prefix: str, where: str
              ) -> list[tuple[str, type, Any]]:
     """Flatten ``[parameters]`` (quoted or TOML-dotted keys) into (dotted name, type, spec)."""
     out = []
     for key, raw in table.items():
-        cur, path = cls, prefix
+        cur: Any = cls
+        path = prefix
         parts = key.split(".")
         for i, part in enumerate(parts):
             fields_ = _fields(cur)
@@ -427,11 +428,12 @@ def sample_points(axes: list[Axis], sample: SampleSpec | None) -> list[dict[str,
     for row in u:
         pt = {}
         for a, x in zip(axes, row, strict=True):
+            low, high = cast(float, a.low), cast(float, a.high)  # sampled axes have bounds
             if a.scale == "log":
-                lo, hi = math.log(a.low), math.log(a.high)
+                lo, hi = math.log(low), math.log(high)
                 pt[a.name] = _round(math.exp(lo + x * (hi - lo)))
             else:
-                pt[a.name] = _round(a.low + x * (a.high - a.low))
+                pt[a.name] = _round(low + x * (high - low))
         pts.append(pt)
     return pts
 

@@ -160,8 +160,8 @@ def rebuild_combined(out: Path, spec: SweepSpec, runs: Sequence[RunSpec],
             except (OSError, KeyError):
                 n["pending"] += 1
         f.attrs["n_planned"] = len(runs)
-        for k, v in n.items():
-            f.attrs[f"n_{k}"] = v
+        for state, count in n.items():
+            f.attrs[f"n_{state}"] = count
         f.attrs["complete"] = n["pending"] == 0
     return final
 
