@@ -87,7 +87,7 @@ class SimulationParams:
     #: dt_s * outer_every (docs/performance.md justifies the rates).
     outer_every: int = 4
     #: Store every n-th physics step in the result file (metrics use every step).
-    log_every: int = 10
+    log_every: int = 1
 
     def __post_init__(self) -> None:
         check_dt(self.dt_s)

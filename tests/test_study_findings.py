@@ -91,10 +91,14 @@ def test_relaxed_drivers_show_less_control_stress(study):
                     < m(study, c, "tense", "right_shoulder_control_stress_nm"))
 
 
-def test_no_conflict_relaxed_is_the_least_loaded_shoulder(study):
+def test_least_loaded_shoulder(study):
+    """Paper VI.C: No Conflict relaxed has the lowest workload. Ours: the lowest but for
+    Conflict-II relaxed, whose relaxed driver lets the aggressive ADS steer (0.3 N m of driver
+    torque) and so does even less (docs/validation.md, a disagreement pinned here)."""
     load = {k: r.metrics["right_shoulder_control_load_nms"] for k, r in study.items()
-            if k[1] in MODES and k[0] != "conflict2"}
-    assert min(load, key=load.get) == ("no_conflict", "relaxed")
+            if k[1] in MODES}
+    ranked = sorted(load, key=load.get)
+    assert ranked[:2] == [("conflict2", "relaxed"), ("no_conflict", "relaxed")]
 
 
 def test_joint_torques_within_human_strength(study):
