@@ -39,8 +39,8 @@ SIGNALS: dict[str, tuple[str, str]] = {
     "yaw_rate": ("rad/s", "vehicle yaw rate"),
     "pedal": ("%", "pedal stroke command after the pedal delay (+ accelerator, - brake)"),
     "steering_angle": ("rad", "steering wheel angle delta_sw"),
-    "steering_ref_driver": ("rad", "driver's steering reference delta_sw^r as planned (after "
-                                   "the smooth reach limit)"),
+    "steering_ref_driver": ("rad", "the steering angle the planner plans for: the driver's "
+                                   "reference, saturated smoothly at the hands' reach"),
     "steering_ref_driver_raw": ("rad", "driver's delayed steering reference from eq. 2"),
     "steering_ref_ads": ("rad", "ADS steering reference delta_sw^r_ADS (NaN when the ADS is off)"),
     "ads_torque": ("N m", "ADS actuator torque on the column, eq. 9, saturated"),
@@ -179,7 +179,7 @@ def simulate(scenario: Scenario, cond: Condition, gains: DriverGains,
     lg_tau, lg_q, lg_qd = log["joint_torque"], log["joint_angle"], log["joint_angle_desired"]
     hands_on, ads_on = cond.driver_on_wheel, cond.ads_active
     hand_f = plant.hand_force_world  # a live view, refreshed by compute()
-    soft_a, soft_limit = table.reach_soft_start_rad, table.soft_limit
+    plan, err_a, abs_a = table.plan, table.error_reach[0], table.reach[0]
     j_wheel, lg_sens, lg_raw = plant.wheel_inertia_kgm2, log["sensor_torque"], \
         log["steering_ref_driver_raw"]
 
@@ -216,11 +216,10 @@ def simulate(scenario: Scenario, cond: Condition, gains: DriverGains,
         d_ads = a0 + s_ * (a1 + 0.5 * s_ * a2)
         if hands_on:
             d_raw = r0 + s_ * (r1 + 0.5 * s_ * r2)
-            if -soft_a <= d_raw <= soft_a:
-                d_r, d_r_dot, d_r_ddot = d_raw, r1 + s_ * r2, r2
-            else:
-                # Near the hands' reach the reference saturates smoothly (docs/model.md).
-                d_r, d_r_dot, d_r_ddot = soft_limit(d_raw, r1 + s_ * r2, r2)
+            d_r, d_r_dot, d_r_ddot = d_raw, r1 + s_ * r2, r2
+            if not (-err_a <= d_raw - delta <= err_a and -abs_a <= d_raw <= abs_a):
+                # Beyond the hands' reach the planned angle saturates smoothly (docs/model.md).
+                d_r, d_r_dot, d_r_ddot = plan(d_raw, d_r_dot, r2, delta, v_arr[-1])
             q_d, v_d, a_d = desired(d_r, d_r_dot, d_r_ddot)
             tau = torque(q_d, v_d, a_d, d_r)
         else:

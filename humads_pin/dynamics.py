@@ -165,6 +165,12 @@ class ArmWheelPlant:
         self._jr = np.zeros((6, self.nv))
         self._jrel = np.zeros((6, self.nv))
         self._dp = np.zeros(6)
+        self._dp_r, self._dp_l = self._dp[0:3], self._dp[3:6]
+        self._tmp6 = np.zeros(6)
+        self._jr_wheel = self._jr[:, self.wheel_idx]
+        self._neg_k, self._c = -self.grip.stiffness_n_per_m, self.grip.damping_ns_per_m
+        self._k_col = self.column.stiffness_nm_per_rad
+        self._c_col = self.column.damping_nms_per_rad
         self._force = np.zeros(6)
         self._rhs = np.zeros(self.nv)
         self._a_full = np.zeros(self.nv)
@@ -213,30 +219,32 @@ class ArmWheelPlant:
         pin.computeJointJacobians(model, data, q)
         self.nle[:] = pin.nonLinearEffects(model, data, q, v)
         lwa = pin.LOCAL_WORLD_ALIGNED
-        jh, jr, dp = self._jh, self._jr, self._dp
-        hf, rf = self.hand_fids, self.rim_fids
+        jh, jr = self._jh, self._jr
+        (hr, hl), (rr, rl) = self.hand_fids, self.rim_fids
         upd, jac = pin.updateFramePlacement, pin.getFrameJacobian
-        for h, rows in ((0, slice(0, 3)), (1, slice(3, 6))):
-            # updateFramePlacement returns the frame's world placement (only the 4 we need).
-            np.subtract(upd(model, data, hf[h]).translation,
-                        upd(model, data, rf[h]).translation, out=dp[rows])
-            jh[rows] = jac(model, data, hf[h], lwa)[:3]
-            jr[rows] = jac(model, data, rf[h], lwa)[:3]
+        # updateFramePlacement returns the frame's world placement (only the 4 we need).
+        np.subtract(upd(model, data, hr).translation, upd(model, data, rr).translation,
+                    out=self._dp_r)
+        np.subtract(upd(model, data, hl).translation, upd(model, data, rl).translation,
+                    out=self._dp_l)
+        jh[0:3] = jac(model, data, hr, lwa)[:3]
+        jh[3:6] = jac(model, data, hl, lwa)[:3]
+        jr[0:3] = jac(model, data, rr, lwa)[:3]
+        jr[3:6] = jac(model, data, rl, lwa)[:3]
         jrel, force = self._jrel, self._force
         np.subtract(jh, jr, out=jrel)
         if self.hands_on:
-            np.multiply(dp, -self.grip.stiffness_n_per_m, out=force)
-            force -= self.grip.damping_ns_per_m * (jrel @ v)
+            np.multiply(self._dp, self._neg_k, out=force)
+            np.dot(jrel, v, out=self._tmp6)
+            self._tmp6 *= self._c
+            force -= self._tmp6
             np.dot(force, jrel, out=self.grip_gen_force)
         else:
             force[:] = 0.0
             self.grip_gen_force[:] = 0.0
         # Torque the hands put on the wheel: each rim point receives -force.
-        self.hand_torque_on_wheel_nm = -float(jr[:, self.wheel_idx] @ force)
-        w = self.wheel_idx
-        col = self.column
-        self.column_torque_nm = -(col.stiffness_nm_per_rad * q[w]
-                                  + col.damping_nms_per_rad * v[w])
+        self.hand_torque_on_wheel_nm = -float(self._jr_wheel @ force)
+        self.column_torque_nm = -(self._k_col * q[-1] + self._c_col * v[-1])
 
     @property
     def mass_matrix(self) -> np.ndarray:

@@ -45,16 +45,42 @@ class PlannerParams:
     grid_step_rad: float = math.radians(1.0)
     #: Largest hand-to-rim distance accepted on the grid [m].
     hand_tolerance_m: float = 1.0e-3
-    #: Fraction of the grid's reach where the driver's reference starts to saturate smoothly
-    #: (C2, tanh) towards the reach limit. ESTIMATE: 85 %, so references within +/-85 deg pass
-    #: unchanged and the planner's derivatives never jump.
-    reach_soft_fraction: float = 0.85
+    #: How far ahead of the current wheel angle the planner plans [rad]: the driver's reference
+    #: error saturates smoothly (C2, tanh) towards it. A joint-space PD towards a posture far
+    #: from the current one stops pushing the rim the right way: with these arms the static push
+    #: on a held wheel grows up to ~80 deg of error and reverses beyond ~90 deg
+    #: (tests/test_planner.py). ESTIMATE: 60 deg, with the saturation starting at 75 % (45 deg),
+    #: beyond what an overtaking needs (~30 deg of wheel).
+    error_reach_rad: float = math.radians(60.0)
+    error_soft_fraction: float = 0.75
+    #: Absolute reach of the planned angle [rad], saturating from 90 % of it: keeps q_d inside
+    #: the posture table (+/-100 deg).
+    reach_rad: float = math.radians(95.0)
+    reach_soft_fraction: float = 0.9
 
     def __post_init__(self) -> None:
         if not (self.hand_weight > 0 and self.elbow_weight > 0):
             raise InputError("planner weights must be > 0")
         if not (self.grid_min_rad < 0.0 < self.grid_max_rad and self.grid_step_rad > 0):
             raise InputError("planner grid must span 0 with a positive step")
+        for reach, frac in ((self.reach_rad, self.reach_soft_fraction),
+                            (self.error_reach_rad, self.error_soft_fraction)):
+            if not (0.0 < frac < 1.0 and reach > 0.0):
+                raise InputError("planner reaches must be > 0 with soft fractions in (0, 1)")
+
+
+def soft_saturate(x: float, x_dot: float, x_ddot: float, a: float, limit: float
+                  ) -> tuple[float, float, float]:
+    """Identity within +/- a, then sign(x) (a + w tanh((|x| - a)/w)), w = limit - a: C2 at a,
+    approaching +/- limit; returns the value and its first two time derivatives."""
+    if -a <= x <= a:
+        return x, x_dot, x_ddot
+    w = limit - a
+    sgn = 1.0 if x > 0.0 else -1.0
+    th = math.tanh((abs(x) - a) / w)
+    sech2 = 1.0 - th * th
+    d2 = -2.0 * sech2 * th / w * sgn
+    return sgn * (a + w * th), sech2 * x_dot, d2 * x_dot * x_dot + sech2 * x_ddot
 
 
 class MarkerIK:
@@ -180,11 +206,11 @@ class PostureTable:
         self._x0 = float(grid[0])
         self._h = float(p.grid_step_rad)
         self._nint = grid.size - 1
-        reach = min(-grid[0], grid[-1])
-        self._soft_a = p.reach_soft_fraction * reach
-        self._soft_w = reach - self._soft_a
-        #: Where the driver's reference starts to saturate [rad].
-        self.reach_soft_start_rad = self._soft_a
+        reach = min(p.reach_rad, -grid[0], grid[-1])
+        #: Saturations of the planned angle (start, limit) [rad]: absolute, and relative to the
+        #: current wheel angle.
+        self.reach = (p.reach_soft_fraction * reach, reach)
+        self.error_reach = (p.error_soft_fraction * p.error_reach_rad, p.error_reach_rad)
 
     def evaluate(self, delta_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, dq/d delta, d2q/d delta2) at a steering angle."""
@@ -200,23 +226,21 @@ class PostureTable:
         i = min(int(u), self._nint - 1)
         return i, delta_rad - (self._x0 + i * self._h)
 
-    def soft_limit(self, delta: float, delta_dot: float, delta_ddot: float
-                   ) -> tuple[float, float, float]:
-        """The reference saturated smoothly at the hands' reach, with consistent derivatives.
+    def plan(self, delta_r: float, r_dot: float, r_ddot: float, delta: float,
+             delta_dot: float) -> tuple[float, float, float]:
+        """The angle the planner plans for, from the driver's reference and the wheel's state.
 
-        Identity within +/- a (a = reach_soft_fraction x reach); beyond, a + w tanh((|d| - a)/w)
-        with w = reach - a, which approaches the reach but never leaves the table; C2 at a.
+        Within reach (every normal manoeuvre) it is the reference itself. Otherwise the error to
+        the current wheel angle saturates smoothly at ``error_reach`` and the result at
+        ``reach``; rates and accelerations follow by the chain rule (the wheel's acceleration,
+        unknown to the planner, taken as zero), so q_d_dot and q_d_ddot never jump.
         """
-        a = self._soft_a
-        if -a <= delta <= a:
-            return delta, delta_dot, delta_ddot
-        w = self._soft_w
-        sgn = 1.0 if delta > 0.0 else -1.0
-        th = math.tanh((abs(delta) - a) / w)
-        sech2 = 1.0 - th * th
-        d2 = -2.0 * sech2 * th / w * sgn
-        return (sgn * (a + w * th), sech2 * delta_dot,
-                d2 * delta_dot * delta_dot + sech2 * delta_ddot)
+        e = delta_r - delta
+        a, lim = self.error_reach
+        if -a <= e <= a and -self.reach[0] <= delta_r <= self.reach[0]:
+            return delta_r, r_dot, r_ddot
+        e, e_dot, e_ddot = soft_saturate(e, r_dot - delta_dot, r_ddot, a, lim)
+        return soft_saturate(delta + e, delta_dot + e_dot, e_ddot, *self.reach)
 
     def desired(self, delta_r: float, delta_r_dot: float, delta_r_ddot: float) -> np.ndarray:
         """Rows q_d, q_d_dot, q_d_ddot (3 x n) for a reference angle and its derivatives.

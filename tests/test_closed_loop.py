@@ -57,13 +57,15 @@ def test_torque_balance_of_the_wheel(study):
 
 
 def test_conflict1_ads_steers_back_to_its_lane(study):
-    """Conflict-I: the ADS wants its starting lane, so whenever the car is well left of it the
-    ADS reference steers right (negative) and its torque pushes the wheel right."""
-    for mode in ("tense", "relaxed"):
-        s = study[("conflict1", mode)].signals
-        left = s["y"] - s["y"][0] > 0.5
-        assert left.any()
-        assert (s["ads_torque"][left] < 0).mean() > 0.9
+    """Conflict-I: the ADS wants its starting lane. The tense driver gets the car out of it, and
+    whenever the car is well left the ADS torque pushes the wheel right; the weak relaxed driver
+    loses and the car never leaves its lane."""
+    s = study[("conflict1", "tense")].signals
+    left = s["y"] - s["y"][0] > 0.5
+    assert left.any()
+    assert (s["ads_torque"][left] < 0).mean() > 0.9
+    s = study[("conflict1", "relaxed")].signals
+    assert np.abs(s["y"] - s["y"][0]).max() < 0.2
 
 
 def test_ads_off_logs_no_ads_reference(study):

@@ -66,23 +66,56 @@ def test_nominal_posture_is_a_driving_posture(driver_model, posture_table):
     assert 15 < math.degrees(q["r_shoulder_flexion"]) < 60
 
 
-def test_soft_reach_limit_is_smooth_and_bounded(posture_table):
-    """Identity inside the soft zone, never beyond the table, derivatives by finite differences."""
-    a = posture_table.reach_soft_start_rad
-    reach = posture_table.grid_rad[-1]
-    assert posture_table.soft_limit(0.5 * a, 0.3, -0.2) == (0.5 * a, 0.3, -0.2)
-    xs = np.linspace(-3 * reach, 3 * reach, 2001)
-    ys = np.array([posture_table.soft_limit(x, 1.0, 0.0)[0] for x in xs])
-    assert np.abs(ys).max() < reach and np.all(np.diff(ys) > 0)
+def test_soft_saturation_is_smooth_and_bounded():
+    """Identity inside, never beyond the limit, C2: derivatives by finite differences."""
+    from humads_pin.planner import soft_saturate
+
+    a, lim = 1.0, 1.4
+    assert soft_saturate(0.5, 0.3, -0.2, a, lim) == (0.5, 0.3, -0.2)
+    xs = np.linspace(-6.0, 6.0, 2001)
+    ys = np.array([soft_saturate(x, 1.0, 0.0, a, lim)[0] for x in xs])
+    assert np.abs(ys).max() < lim and np.all(np.diff(ys) > 0)
     h = 1e-6
     for x in (a - 1e-3, a + 1e-4, a + 0.2, -a - 0.3, 2.5):
-        y, d1, d2 = posture_table.soft_limit(x, 1.0, 0.0)  # rate 1 -> d1 = f', d2 = f''
-        yp, d1p, _ = posture_table.soft_limit(x + h, 1.0, 0.0)
-        ym, d1m, _ = posture_table.soft_limit(x - h, 1.0, 0.0)
+        y, d1, d2 = soft_saturate(x, 1.0, 0.0, a, lim)  # rate 1 -> d1 = f', d2 = f''
+        yp, d1p, _ = soft_saturate(x + h, 1.0, 0.0, a, lim)
+        ym, d1m, _ = soft_saturate(x - h, 1.0, 0.0, a, lim)
         assert d1 == pytest.approx((yp - ym) / (2 * h), abs=1e-6)
         assert d2 == pytest.approx((d1p - d1m) / (2 * h), abs=1e-4)
-    # Chain rule with a rate and an acceleration: d/dt f(x(t)) and d2/dt2.
     x, w, acc = a + 0.1, 0.7, -0.4
-    _, d1, d2 = posture_table.soft_limit(x, 1.0, 0.0)
-    _, v, ac = posture_table.soft_limit(x, w, acc)
+    _, d1, d2 = soft_saturate(x, 1.0, 0.0, a, lim)
+    _, v, ac = soft_saturate(x, w, acc, a, lim)
     assert v == pytest.approx(d1 * w) and ac == pytest.approx(d2 * w * w + d1 * acc)
+
+
+def test_plan_limits_error_and_reach(posture_table):
+    """Normal references pass unchanged; far ones are planned at most error_reach ahead of the
+    wheel and never beyond the absolute reach, inside the posture table."""
+    a_err, lim_err = posture_table.error_reach
+    assert posture_table.plan(0.3, 0.1, 0.0, 0.1, 0.05) == (0.3, 0.1, 0.0)
+    d_p, _, _ = posture_table.plan(3.0, 0.0, 0.0, 0.2, 0.0)  # 170 deg ahead of the wheel
+    assert a_err < d_p - 0.2 < lim_err
+    d_p, _, _ = posture_table.plan(-5.0, 0.0, 0.0, -1.4, 0.0)  # beyond the absolute reach
+    assert -posture_table.reach[1] < d_p < -posture_table.reach[0]
+    assert posture_table.grid_rad[0] < d_p
+
+
+def test_static_push_grows_up_to_the_reach(driver_model, posture_table):
+    """Why the error reach is where it is: with the wheel held near zero (stiff column), a
+    relaxed driver planning for delta_r pushes the rim harder as delta_r grows, past the error
+    reach (60 deg) to 80 deg; a joint-space PD towards postures ~90 deg or more away from the
+    current one pushes the wrong way, so the planner never plans that far ahead."""
+    from humads_pin.controller import RELAXED, MotionController
+    from humads_pin.dynamics import ColumnParams
+
+    pushes = []
+    for deg in (20.0, 40.0, math.degrees(posture_table.error_reach[1]), 80.0):
+        plant = ArmWheelPlant(driver_model, column=ColumnParams(300.0, 10.0), dt_s=1e-3)
+        plant.set_state(np.r_[posture_table.q_nominal, 0.0])
+        ctrl = MotionController(plant, RELAXED)
+        q_d, v_d, a_d = posture_table.desired(math.radians(deg), 0.0, 0.0)
+        for _ in range(3000):
+            plant.compute()
+            plant.advance(ctrl.torque(q_d, v_d, a_d, math.radians(deg)))
+        pushes.append(plant.hand_torque_on_wheel_nm)
+    assert all(b > a > 0 for a, b in zip(pushes, pushes[1:], strict=False))

@@ -1,8 +1,8 @@
 """Regression of the peak lateral errors of every condition and mode.
 
 The expected values are OURS: produced by humads-pin 0.1.0 on the bundled default scenario
-(physics step 5 ms, outer loop 20 ms; the same to within 0.001 m at 1 ms), and frozen here so an
-unintended change shows. They are not the
+(physics step 5 ms, outer loop 20 ms; within 0.1 % of a run at a tenth of both steps), and
+frozen here so an unintended change shows. They are not the
 paper's; the paper's values (section IV.C / V) sit beside them for comparison, and
 docs/validation.md discusses every disagreement. Tolerance: 2 % + 5 mm, which covers platform
 floating-point differences and nothing physical.
@@ -15,11 +15,11 @@ import pytest
 # (condition, mode): (humads-pin peak lateral error [m], paper's value [m] or None)
 PEAK_LATERAL_ERROR_M = {
     ("mc", "tense"): (0.411, 0.25),
-    ("mc", "relaxed"): (1.502, 0.35),
+    ("mc", "relaxed"): (1.557, 0.35),
     ("no_conflict", "tense"): (0.387, 0.25),
     ("no_conflict", "relaxed"): (0.426, 0.25),
     ("conflict1", "tense"): (0.390, None),
-    ("conflict1", "relaxed"): (3.540, 0.64),
+    ("conflict1", "relaxed"): (3.475, 0.64),
     ("conflict2", "tense"): (0.322, 0.19),
     ("conflict2", "relaxed"): (0.191, 0.11),
     ("ads_only", "hands_off"): (0.428, 0.27),

@@ -38,14 +38,14 @@ def test_no_conflict_relaxed_matches_manual_tense_accuracy(study):
 
 
 def test_ads_saturation(study):
-    """ADS below its limit in No Conflict, saturated in Conflict-I (both modes) and Conflict-II
-    tense. Paper: Conflict-II relaxed saturates too; ours peaks below the limit (3.7 N m), see
-    docs/validation.md."""
+    """ADS below its limit in No Conflict, saturated in Conflict-I and Conflict-II with the
+    tense driver. Paper: both conflict conditions saturate in both modes; our relaxed driver
+    pushes at most ~2 N m, so the ADS holds it without saturating (docs/validation.md)."""
     for mode in MODES:
         assert not m(study, "no_conflict", mode, "ads_saturated")
-        assert m(study, "conflict1", mode, "ads_saturated")
-    assert m(study, "conflict2", "tense", "ads_saturated")
-    assert not m(study, "conflict2", "relaxed", "ads_saturated")  # disagreement, documented
+    for c in ("conflict1", "conflict2"):
+        assert m(study, c, "tense", "ads_saturated")
+        assert not m(study, c, "relaxed", "ads_saturated")  # disagreement, documented
     assert not m(study, "mc", "tense", "ads_saturated")
     assert m(study, "mc", "tense", "peak_ads_torque_nm") == 0.0
 
@@ -59,11 +59,12 @@ def test_driver_torque_drops_with_no_conflict_and_peaks_in_conflict1(study):
 
 
 def test_right_hand_force_extremes(study):
-    """Lowest in No Conflict relaxed, highest in Conflict-I relaxed (paper V)."""
+    """Lowest in No Conflict relaxed (paper V), highest in Conflict-I (paper: relaxed; ours:
+    tense, the relaxed driver giving in to the ADS)."""
     f = {k: r.metrics["peak_right_hand_force_n"] for k, r in study.items()
          if k[1] in MODES}
     assert min(f, key=f.get) == ("no_conflict", "relaxed")
-    assert max(f, key=f.get) == ("conflict1", "relaxed")
+    assert max(f, key=f.get) == ("conflict1", "tense")
     for mode in MODES:
         assert (m(study, "no_conflict", mode, "peak_right_hand_force_n")
                 < m(study, "mc", mode, "peak_right_hand_force_n"))
@@ -80,15 +81,16 @@ def test_conflict1_has_the_highest_control_load(study):
 
 
 def test_relaxed_drivers_show_less_control_stress(study):
-    """Paper V: 'under all conditions relaxed drivers showed less control stress'. Ours: true
-    for the elbow in every condition and for the shoulder except Conflict-I, where the relaxed
-    driver loses the wheel to the ADS and its shoulder works against the lost posture."""
+    """Paper V: 'under all conditions relaxed drivers showed less control stress and load
+    quantity than tense mode'. Stress: every condition, both joints. Load: all but MC, where
+    the relaxed driver's slow, overshooting steering loads the shoulder a little more."""
     for c in ("mc", "no_conflict", "conflict1", "conflict2"):
-        assert (m(study, c, "relaxed", "right_elbow_control_stress_nm")
-                < m(study, c, "tense", "right_elbow_control_stress_nm"))
-        if c != "conflict1":
-            assert (m(study, c, "relaxed", "right_shoulder_control_stress_nm")
-                    < m(study, c, "tense", "right_shoulder_control_stress_nm"))
+        for joint in ("right_shoulder", "right_elbow"):
+            assert (m(study, c, "relaxed", f"{joint}_control_stress_nm")
+                    < m(study, c, "tense", f"{joint}_control_stress_nm"))
+            if c != "mc":
+                assert (m(study, c, "relaxed", f"{joint}_control_load_nms")
+                        < m(study, c, "tense", f"{joint}_control_load_nms"))
 
 
 def test_least_loaded_shoulder(study):
