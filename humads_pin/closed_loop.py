@@ -22,6 +22,7 @@ from humads_pin.ads import SteeringActuator
 from humads_pin.conditions import Condition
 from humads_pin.controller import DriverGains, MotionController
 from humads_pin.dynamics import ArmWheelPlant, load_model
+from humads_pin.errors import InputError
 from humads_pin.planner import PostureTable
 from humads_pin.reasoning import TaskReasoning
 from humads_pin.scenario import Scenario
@@ -126,7 +127,10 @@ class Models:
                               grip_scheme=sim.grip_scheme)
         self.table = PostureTable(plant)
         plant.set_state(np.r_[self.table.q_nominal, 0.0])
-        plant.check_step_stable()
+        try:
+            plant.check_step_stable()
+        except InputError as exc:
+            raise InputError(f"{scenario.source}: simulation.dt_s: {exc}") from None
 
 
 def simulate(scenario: Scenario, cond: Condition, gains: DriverGains,

@@ -106,6 +106,10 @@ CASES = [
     ("scenario-dt-too-large", {"s.toml": "[simulation]\ndt_s = 0.5\n"},
      ["humads_pin.cli", "overtake", "--scenario", "s.toml"],
      "dt=0.5 s is invalid: allowed range is 0 < dt <="),
+    # Within the solver's generic bound but beyond this model's grip stability bound (8.1 ms).
+    ("scenario-dt-unstable", {"s.toml": "[simulation]\ndt_s = 0.012\nouter_every = 1\n"},
+     [*OVERTAKE, "--scenario", "s.toml"],
+     "s.toml: simulation.dt_s: dt=0.012 s is invalid: allowed range is 0 < dt <= 0.00805"),
     # --- reference CSVs ----------------------------------------------------------------------
     ("csv-missing-column", {"r.csv": "time_s,speed_mps\n0,11\n40,11\n"},
      [*OVERTAKE, "--reference-csv", "r.csv"],
