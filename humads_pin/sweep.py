@@ -74,6 +74,8 @@ def _first_non_finite(signals: dict, dt_s: float) -> str:
 
     for name, arr in signals.items():
         bad = ~np.isfinite(arr)
+        if bad.all():  # NaN throughout means "not applicable" (the ADS reference in MC)
+            continue
         if bad.any():
             k = int(np.flatnonzero(bad.reshape(len(arr), -1).any(axis=1))[0])
             return f"signal {name!r} is not finite from t = {k * dt_s:.4g} s"

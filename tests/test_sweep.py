@@ -219,3 +219,16 @@ def test_ctrl_c_keeps_completed_runs_then_resume_completes(tmp_path, scheduler):
         assert f.attrs["n_ok"] == n_done and f.attrs["n_pending"] == 24 - n_done
     res = run_sweep(p, out, scheduler=scheduler, plots=False, progress=False)
     assert (res.n_skipped, res.n_run, res.n_not_ok) == (n_done, 24 - n_done, 0)
+
+
+def test_not_applicable_signals_are_not_divergence():
+    """MC logs the ADS reference as NaN throughout (no ADS): not a diverged run; a signal
+    that turns non-finite mid-run is."""
+    import numpy as np
+
+    from humads_pin.sweep import _first_non_finite
+
+    ok = {"steering_ref_ads": np.full(10, np.nan), "y": np.zeros(10)}
+    assert _first_non_finite(ok, 0.005) == ""
+    bad = {"y": np.r_[np.zeros(4), np.full(6, np.inf)]}
+    assert "'y' is not finite from t = 0.02 s" in _first_non_finite(bad, 0.005)
