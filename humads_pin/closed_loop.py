@@ -173,7 +173,6 @@ def simulate(scenario: Scenario, cond: Condition, gains: DriverGains,
     out = {k: np.zeros(n_out) for k in OUTER_SIGNALS}
     hand_log = np.zeros((n, 6))
     nominal = plant_nominal_torque(plant, table)
-    zero = np.zeros(plant.n_arm)
     q_nom = table.q_nominal
     na = plant.n_arm
     lo_x, lo_y, lo_yr, lo_v = out["x"], out["y"], out["y_ref"], out["speed"]
@@ -227,9 +226,9 @@ def simulate(scenario: Scenario, cond: Condition, gains: DriverGains,
             q_d, v_d, a_d = desired(d_r, d_r_dot, d_r_ddot)
             tau = torque(q_d, v_d, a_d, d_r)
         else:
+            # Hands off: the arms rest, holding the nominal posture against gravity.
             d_r = d_raw = r0
-            q_d = q_nom
-            tau = torque(q_nom, zero, zero, 0.0)
+            q_d, tau = q_nom, nominal
         t_ads = actuator.torque(delta, d_ads) if ads_on else 0.0
 
         lg_d[k], lg_dr[k], lg_raw[k] = delta, d_r, d_raw

@@ -170,6 +170,7 @@ class ArmWheelPlant:
         self._jr_wheel = self._jr[:, self.wheel_idx]
         self._neg_k, self._c = -self.grip.stiffness_n_per_m, self.grip.damping_ns_per_m
         self._k_col = self.column.stiffness_nm_per_rad
+        self._wheel_inertia = self.wheel_inertia_kgm2
         self._c_col = self.column.damping_nms_per_rad
         self._force = np.zeros(6)
         self._rhs = np.zeros(self.nv)
@@ -215,8 +216,14 @@ class ArmWheelPlant:
         operations on preallocated, hand-stacked arrays (rows 0-2 right hand, 3-5 left).
         """
         model, data, q, v = self.model, self.data, self.q, self.v
-        pin.crba(model, data, q)  # upper triangle of M
-        pin.computeJointJacobians(model, data, q)
+        if not self.hands_on:
+            # Hands off: the arms are not simulated (they rest), the wheel turns alone.
+            self.hand_torque_on_wheel_nm = 0.0
+            self.column_torque_nm = -(self._k_col * q[-1] + self._c_col * v[-1])
+            return
+        # CRBA in the WORLD convention fills the upper triangle of M and, on the way, the joint
+        # placements and world Jacobians (tests compare with computeAllTerms).
+        pin.crba(model, data, q, pin.Convention.WORLD)
         self.nle[:] = pin.nonLinearEffects(model, data, q, v)
         lwa = pin.LOCAL_WORLD_ALIGNED
         jh, jr = self._jh, self._jr
@@ -288,10 +295,17 @@ class ArmWheelPlant:
     def advance(self, tau_arm_nm: np.ndarray, wheel_torque_nm: float = 0.0) -> None:
         """One step with arm joint torques and an external torque on the wheel (ADS, test input).
 
-        ``compute()`` must have been called at the current state.
+        ``compute()`` must have been called at the current state. With the hands off only the
+        wheel moves (the arm torques are ignored).
         """
         dt = self.dt_s
         na, w = self.n_arm, self.wheel_idx
+        q, v = self.q, self.v
+        if not self.hands_on:
+            v[w] += dt * (wheel_torque_nm + self.column_torque_nm) / self._wheel_inertia
+            q[w] += dt * v[w]
+            self.t_s += dt
+            return
         rhs = self._rhs
         np.subtract(self.grip_gen_force, self.nle, out=rhs)
         rhs[:na] += tau_arm_nm
