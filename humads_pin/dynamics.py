@@ -200,14 +200,6 @@ class ArmWheelPlant:
         jid = self.model.getJointId(WHEEL_JOINT)
         return float(self.model.inertias[jid].inertia[2, 2])
 
-    @property
-    def steering_angle_rad(self) -> float:
-        return float(self.q[self.wheel_idx])
-
-    @property
-    def steering_rate_radps(self) -> float:
-        return float(self.v[self.wheel_idx])
-
     # -- per-step terms -------------------------------------------------------------------------
     def compute(self) -> None:
         """Rigid-body terms, grip kinematics and forces at the current (q, v).
