@@ -4,4 +4,4 @@ from humads_pin.cli.common import run
 from humads_pin.cli.overtake import main
 
 if __name__ == "__main__":
-    run(main)
+    run(main, fast_exit=True)

@@ -2,10 +2,28 @@
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
+
 import pytest
 
 from humads_pin.driver.planner import PostureTable
 from humads_pin.plant.dynamics import FREE_COLUMN, ArmWheelPlant, load_model
+
+
+def pytest_configure(config):
+    """One posture-table cache per test run (humads_pin.io.cache), made by the controller
+    and inherited by the xdist workers and the commands the tests start: the user's own
+    cache is never touched, and no run depends on an earlier one."""
+    if not hasattr(config, "workerinput"):
+        config._humads_cache = tempfile.mkdtemp(prefix="humads-pin-test-cache-")
+        os.environ["HUMADS_PIN_CACHE_DIR"] = config._humads_cache
+
+
+def pytest_unconfigure(config):
+    if getattr(config, "_humads_cache", None):
+        shutil.rmtree(config._humads_cache, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
@@ -46,19 +64,51 @@ def study(default_scenario):
     return {(r.condition, r.mode): r for r in run_study(default_scenario, pairs, progress=False)}
 
 
+#: A local Dask cluster in a process of its own, so that no Dask thread lives in the test
+#: process between tests (the forked helpers refuse to fork beside other threads).
+_CLUSTER = """
+import logging, signal, sys, threading
+from distributed import LocalCluster
+from humads_pin.io.forked import die_with_parent
+
+die_with_parent(int(sys.argv[1]))
+stop = threading.Event()
+signal.signal(signal.SIGTERM, lambda *_: stop.set())
+with LocalCluster(
+    n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+    silence_logs=logging.ERROR,
+) as cluster:
+    print(cluster.scheduler_address, flush=True)
+    while not stop.wait(0.2):
+        pass
+"""
+
+
 @pytest.fixture(scope="session")
 def scheduler():
     """A one-worker local Dask cluster shared by the in-process sweep and population tests
-    (exercises --scheduler; one per pytest-xdist worker)."""
-    import logging
+    (exercises --scheduler; one per pytest-xdist worker), in a child process."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
 
-    from distributed import LocalCluster
-
-    with LocalCluster(
-        n_workers=1,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-    ) as cluster:
-        yield cluster.scheduler_address
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _CLUSTER, str(os.getpid())],
+        cwd=root,
+        env={**os.environ, "PYTHONPATH": str(root)},
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        address = proc.stdout.readline().strip() if proc.stdout else ""
+        assert address.startswith("tcp://"), "the test Dask cluster did not start"
+        yield address
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()

@@ -312,3 +312,218 @@ def test_damaged_part_is_rerun(tmp_path, scheduler):
         assert f.attrs["complete"]
         for g in f["runs"].values():
             assert np.isfinite(g["signals/steering_angle"][()]).all()
+
+
+# ------------------------------------------------------- on this machine, without Dask --
+
+_FOUR_RUNS = (
+    'conditions = ["no_conflict", "conflict1"]\nmodes = ["relaxed"]\n[parameters]\n'
+    '"ads.gain_nm_per_rad" = [50.0, 90.0]\n'
+)
+
+
+def _metrics_by_run(h5: Path) -> dict[str, dict]:
+    return {k: g["metrics"] for k, g in _groups(h5).items()}
+
+
+def _workers(h5: Path) -> list[str]:
+    return [g["attrs"]["worker"] for g in _groups(h5).values()]
+
+
+def test_short_sweep_runs_here_and_equals_dask(tmp_path, scheduler, monkeypatch):
+    """Without --workers/--scheduler a short sweep never starts Dask; its results are the
+    Dask path's, bit for bit."""
+    import socket
+
+    import humads_pin.sweep.runner as sw
+
+    p = _spec(tmp_path, _FOUR_RUNS)
+
+    def no_dask(*args, **kwargs):
+        raise AssertionError("a short sweep started Dask")
+
+    with monkeypatch.context() as m:
+        m.setattr(sw, "dask_client", no_dask)
+        here = sw.run_sweep(p, tmp_path / "here", progress=False)
+    assert (here.n_run, here.n_failed) == (4, 0)
+    # Runs of 1.5 s (0.01 s each) stay in this process: a pool would cost more than them.
+    assert set(_workers(tmp_path / "here" / "sweep.h5")) == {
+        f"{socket.gethostname()}:{os.getpid()}"
+    }
+    dask = sw.run_sweep(p, tmp_path / "dask", scheduler=scheduler, plots=False, progress=False)
+    assert dask.n_run == 4
+    assert os.getpid() not in {int(w.split(":")[1]) for w in _workers(tmp_path / "dask/sweep.h5")}
+    assert _metrics_by_run(tmp_path / "here/sweep.h5") == _metrics_by_run(
+        tmp_path / "dask/sweep.h5"
+    )
+    assert sorted(p.name for p in (tmp_path / "here" / "plots").glob("*.png"))
+
+
+def test_forked_pool_runs_the_rest_with_the_same_results(tmp_path, monkeypatch):
+    import socket
+
+    import humads_pin.sweep.runner as sw
+    from humads_pin.io.forked import can_fork
+
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one core: no pool")
+    assert can_fork()
+    p = _spec(tmp_path, _FOUR_RUNS)
+    monkeypatch.setattr(sw, "POOL_MIN_S", 0.0)  # any projected work goes to the pool
+    pool = sw.run_sweep(p, tmp_path / "pool", plots=False, progress=False)
+    assert (pool.n_run, pool.n_failed) == (4, 0)
+    pids = [int(w.split(":")[1]) for w in _workers(tmp_path / "pool" / "sweep.h5")]
+    # The first run here (it builds the models the forks inherit), the other three forked.
+    assert pids.count(os.getpid()) == 1 and len(set(pids)) >= 2
+    monkeypatch.setattr(sw, "POOL_MIN_S", float("inf"))
+    assert sw.run_sweep(p, tmp_path / "serial", plots=False, progress=False).n_run == 4
+    assert set(_workers(tmp_path / "serial" / "sweep.h5")) == {
+        f"{socket.gethostname()}:{os.getpid()}"
+    }
+    assert _metrics_by_run(tmp_path / "pool/sweep.h5") == _metrics_by_run(
+        tmp_path / "serial/sweep.h5"
+    )
+
+
+def test_projected_long_sweep_hands_the_rest_to_dask(tmp_path, scheduler, monkeypatch):
+    """Once the runs left are projected to outlast Dask's start-up, they go to Dask."""
+    import contextlib
+
+    import humads_pin.sweep.runner as sw
+
+    calls = []
+    real = sw.dask_client
+
+    @contextlib.contextmanager
+    def test_cluster(workers, sched, n_tasks):
+        calls.append((workers, sched, n_tasks))
+        with real(None, scheduler, n_tasks) as client:  # the test's cluster stands in
+            yield client
+
+    monkeypatch.setattr(sw, "LOCAL_WORK_S", 0.0)
+    monkeypatch.setattr(sw, "dask_client", test_cluster)
+    res = sw.run_sweep(_spec(tmp_path, _FOUR_RUNS), tmp_path / "out", plots=False, progress=False)
+    assert (res.n_run, res.n_failed, res.n_not_ok) == (4, 0, 0)
+    assert calls == [(None, None, 3)]  # after the first run, a local cluster for the 3 left
+    pids = [int(w.split(":")[1]) for w in _workers(tmp_path / "out" / "sweep.h5")]
+    assert pids.count(os.getpid()) == 1
+
+
+def test_ctrl_c_on_the_local_path_keeps_runs_and_leaves_no_process(tmp_path):
+    """SIGINT to the process group while forked workers run: exit 130, the finished runs
+    saved, every process of the group gone, and a resume completes."""
+    from humads_pin.sweep.runner import run_sweep
+
+    base = (
+        "[timing]\nsettle_s = 0.5\nanalysis_s = 12.0\n"
+        '[simulation]\ndt_s = 0.002\nengine = "reference"\n'
+    )
+    p = _spec(
+        tmp_path,
+        'conditions = ["no_conflict"]\nmodes = ["relaxed"]\n[parameters]\n'
+        '"ads.torque_limit_nm" = { start = 1.0, stop = 7.0, num = 6 }\n',
+        base=base,
+    )
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "humads_pin.sweep", str(p), "--out", str(out)],
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    parts = out / "sweep.parts"
+    deadline = time.monotonic() + 90
+    while not (parts.is_dir() and len(list(parts.glob("*.h5"))) >= 2) and proc.poll() is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    n_done = len(list(parts.glob("*.h5")))
+    if proc.returncode == 0:
+        pytest.skip("the sweep finished before the interrupt arrived")
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "error: interrupted"
+    assert 0 < n_done < 6
+    assert not [q for q in out.rglob(".*tmp-*")]
+    deadline = time.monotonic() + 10
+    while True:  # the forked workers die with the sweep (killed, or PDEATHSIG)
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        assert time.monotonic() < deadline, "a process of the sweep outlived it"
+        time.sleep(0.05)
+    with h5py.File(out / "sweep.h5") as f:
+        assert f.attrs["n_ok"] == n_done
+    res = run_sweep(p, out, plots=False, progress=False)
+    assert (res.n_skipped, res.n_run, res.n_not_ok) == (n_done, 6 - n_done, 0)
+
+
+# ----------------------------------------------------------------------------- plots --
+
+
+def _fake_records(runs, metrics):
+    from humads_pin.sweep.store import RunRecord
+
+    return {r.run_id: RunRecord(r.run_id, "ok", "", metrics(r)) for r in runs}
+
+
+def test_plotted_metrics_leave_out_what_does_not_vary():
+    from humads_pin.sweep.store import RunRecord, plotted_metrics
+
+    nan = float("nan")
+    recs = [
+        RunRecord("a", "ok", "", {"x_m": 1.0, "c_m": 2.0, "flag": True, "u_m": nan, "g_m": nan}),
+        RunRecord("b", "ok", "", {"x_m": 3.0, "c_m": 2.0, "flag": False, "u_m": nan, "g_m": 1.0}),
+    ]
+    keys, constant = plotted_metrics(recs)
+    # x varies; g is undefined in one run (that varies too); c is one value; u is never defined.
+    assert keys == ["x_m", "g_m"] and constant == ["c_m", "u_m"]
+
+
+def test_plots_blitted_drawn_whole_and_forked_agree(tmp_path):
+    """The blitted figures match whole draws (but for a few pixels where a marker meets a
+    spine: draw order), and two processes write the same bytes as one."""
+    import matplotlib.image
+
+    from humads_pin.sweep import store
+
+    spec, runs = _plan(
+        _spec(
+            tmp_path,
+            'conditions = ["no_conflict", "conflict1"]\nmodes = ["tense", "relaxed"]\n'
+            "[parameters]\n"
+            '"ads.gain_nm_per_rad" = [40.0, 70.0, 100.0]\n'
+            '"ads.torque_limit_nm" = [2.0, 4.0, 6.0, 8.0]\n',
+        )
+    )
+
+    def metrics(r):
+        v = r.value_dict
+        k = 1.0 + ("conflict" in r.condition) + 0.5 * (r.mode == "tense")
+        g, lim = v["ads.gain_nm_per_rad"], v["ads.torque_limit_nm"]
+        return {"peak_a_m": k * g * lim, "peak_b_nm": k / g + lim**2, "const_n": 3.0}
+
+    records = _fake_records(runs, metrics)
+    (tmp_path / "one").mkdir()
+    (tmp_path / "two").mkdir()
+    one = store.write_plots(tmp_path / "one", spec, runs, records, processes=1)
+    two = store.write_plots(tmp_path / "two", spec, runs, records, processes=2)
+    assert [p.name for p in one] == [p.name for p in two] == ["peak_a_m.png", "peak_b_nm.png"]
+    assert all(a.read_bytes() == b.read_bytes() for a, b in zip(one, two, strict=True))
+    whole = tmp_path / "whole"
+    whole.mkdir()
+    ok = [(r, records[r.run_id]) for r in runs]
+    store._draw_plots(whole, spec, ok, ["peak_a_m", "peak_b_nm"], blit=False)
+    for p in one:
+        a = matplotlib.image.imread(p)
+        b = matplotlib.image.imread(whole / p.name)
+        assert a.shape == b.shape
+        differ = (abs(a - b).max(axis=2) > 1e-6).mean()
+        assert differ < 1e-3, (p.name, differ)
+    # The two figures differ from each other (the data and labels did change).
+    a, b = (matplotlib.image.imread(p) for p in one)
+    assert (abs(a - b).max(axis=2) > 1e-6).mean() > 1e-3

@@ -91,7 +91,7 @@ for _cmd, _summary in _SUMMARIES.items():
 
 def main() -> None:
     """The ``humads`` console script."""
-    run(group)
+    run(group, fast_exit=True)
 
 
 if __name__ == "__main__":

@@ -103,21 +103,28 @@ class HumadsGroup(_Mapped, click.Group):
     command_class = HumadsCommand
 
 
-def run(command: click.Command, args: list[str] | None = None) -> None:
+def run(command: click.Command, args: list[str] | None = None, *, fast_exit: bool = False) -> None:
     """Run a click command as a program: one line and an exit code for every expected error.
 
     An interrupted program (exit 130) ends with ``os._exit`` once its output is flushed: the
     finished results are on disk and the workers killed by then, and a process pool's manager
     thread blocked on a killed worker's half-written result would otherwise hang the
-    interpreter's exit.
+    interpreter's exit. With ``fast_exit`` (the commands' entry points) every other exit does
+    the same when no other thread is left to wait for, every file being closed by then:
+    tearing down Pinocchio, numba, SciPy and Matplotlib takes the interpreter ~0.5 s and does
+    nothing for the user. Without it (tests, embedding) the exit is ``SystemExit``; a
+    traceback (a bug) always exits the ordinary way.
     """
     try:
         _run(command, args)
     except SystemExit as exc:
-        if exc.code == 130:
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        if code == 130 or (fast_exit and threading.active_count() == 1):
+            if not isinstance(exc.code, int | None):
+                click.echo(exc.code, err=True)  # what sys.exit("message") would print
             sys.stdout.flush()
             sys.stderr.flush()
-            os._exit(130)
+            os._exit(code)
         raise
 
 

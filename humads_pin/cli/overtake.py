@@ -156,4 +156,4 @@ def _run(sc, pairs, models, out: Path | None, workers: int | None, quiet: bool) 
 
 
 if __name__ == "__main__":
-    run(main)
+    run(main, fast_exit=True)

@@ -12,8 +12,11 @@ q_d(delta), dq_d/d delta and d2q_d/d delta2, hence q_d_dot and q_d_ddot by the c
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -169,34 +172,69 @@ def nominal_posture(plant: ArmWheelPlant, params: PlannerParams | None = None) -
     return ik.solve(0.0, q0)
 
 
-class PostureTable:
-    """q_d(delta) on a grid of steering angles, interpolated by cubic splines per joint."""
+def _table_key(plant: ArmWheelPlant, p: PlannerParams) -> tuple[str, dict[str, str]]:
+    """The cache name of a posture table and what it is made from: the model's full
+    serialisation (kinematics, inertias, frames), the planner parameters, this module's source
+    and the libraries that compute it."""
+    from humads_pin import __version__
+    from humads_pin.io.cache import digest
 
-    def __init__(self, plant: ArmWheelPlant, params: PlannerParams | None = None) -> None:
+    about = {
+        "planner_params": repr(p),
+        "humads_pin": __version__,
+        "pinocchio": pin.__version__,
+        "numpy": np.__version__,
+        "planner_source_sha256": _source_sha256(),
+        "model_sha256": hashlib.sha256(plant.model.saveToString().encode()).hexdigest(),
+        "wheel_idx": str(plant.wheel_idx),
+        "n_arm": str(plant.n_arm),
+    }
+    return digest(about), about
+
+
+@functools.cache
+def _source_sha256() -> str:
+    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+
+
+class PostureTable:
+    """q_d(delta) on a grid of steering angles, interpolated by cubic splines per joint.
+
+    The solved grid is cached on disk (humads_pin.io.cache) under a hash of the model, the
+    parameters and this code, so a later process loads it instead of repeating the 0.5 s of
+    IK; ``cache=False`` always solves.
+    """
+
+    def __init__(
+        self, plant: ArmWheelPlant, params: PlannerParams | None = None, cache: bool = True
+    ) -> None:
+        from humads_pin.io import cache as disk
+
         self.params = p = params or PlannerParams()
         self.n_arm = plant.n_arm
-        ik = MarkerIK(plant, p)
-        q_nom = nominal_posture(plant, p)
-        # Elbow markers sit where the nominal posture puts the elbows; a few fixed-point passes
-        # make markers and posture consistent, so the hands are exactly on the rim at zero.
-        for _ in range(4):
-            pin.forwardKinematics(plant.model, plant.data, q_nom)
-            pin.updateFramePlacements(plant.model, plant.data)
-            ik.elbow_targets[:] = [plant.data.oMf[f].translation for f in ik.elbow]
-            q_nom = ik.solve(0.0, q_nom)
         n_half_lo = round(-p.grid_min_rad / p.grid_step_rad)
         n_half_hi = round(p.grid_max_rad / p.grid_step_rad)
         grid = p.grid_step_rad * np.arange(-n_half_lo, n_half_hi + 1)
-        table = np.zeros((grid.size, plant.n_arm))
-        errs = np.zeros(grid.size)
         i0 = n_half_lo
-        # March outwards from zero, warm-starting each solve from its neighbour.
-        for order in (range(i0, grid.size), range(i0, -1, -1)):
-            q = q_nom.copy()
-            for i in order:
-                q = ik.solve(float(grid[i]), q)
-                table[i] = q[: plant.n_arm]
-                errs[i] = ik.hand_errors_m(q).max()
+        key, about = _table_key(plant, p) if cache else ("", {})
+        hit = disk.load("posture", key) if cache else None
+        if (
+            hit is not None
+            and hit.get("q_table", np.empty(0)).shape == (grid.size, plant.n_arm)
+            and hit.get("hand_errors_m", np.empty(0)).shape == (grid.size,)
+            and np.array_equal(hit.get("grid_rad", np.empty(0)), grid)
+            and np.all(np.isfinite(hit["q_table"]))
+        ):
+            table, errs = hit["q_table"], hit["hand_errors_m"]
+        else:
+            table, errs = self._solve(plant, p, grid, i0)
+            if cache:
+                disk.save(
+                    "posture",
+                    key,
+                    {"grid_rad": grid, "q_table": table, "hand_errors_m": errs},
+                    about,
+                )
         if errs.max() > p.hand_tolerance_m:
             bad = int(np.argmax(errs))
             raise SimulationError(
@@ -221,6 +259,31 @@ class PostureTable:
         #: current wheel angle.
         self.reach = (p.reach_soft_fraction * reach, reach)
         self.error_reach = (p.error_soft_fraction * p.error_reach_rad, p.error_reach_rad)
+
+    @staticmethod
+    def _solve(
+        plant: ArmWheelPlant, p: PlannerParams, grid: np.ndarray, i0: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """IK on every grid angle: (joint table [rad], worst hand-rim distance per angle [m])."""
+        ik = MarkerIK(plant, p)
+        q_nom = nominal_posture(plant, p)
+        # Elbow markers sit where the nominal posture puts the elbows; a few fixed-point passes
+        # make markers and posture consistent, so the hands are exactly on the rim at zero.
+        for _ in range(4):
+            pin.forwardKinematics(plant.model, plant.data, q_nom)
+            pin.updateFramePlacements(plant.model, plant.data)
+            ik.elbow_targets[:] = [plant.data.oMf[f].translation for f in ik.elbow]
+            q_nom = ik.solve(0.0, q_nom)
+        table = np.zeros((grid.size, plant.n_arm))
+        errs = np.zeros(grid.size)
+        # March outwards from zero, warm-starting each solve from its neighbour.
+        for order in (range(i0, grid.size), range(i0, -1, -1)):
+            q = q_nom.copy()
+            for i in order:
+                q = ik.solve(float(grid[i]), q)
+                table[i] = q[: plant.n_arm]
+                errs[i] = ik.hand_errors_m(q).max()
+        return table, errs
 
     def evaluate(self, delta_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, dq/d delta, d2q/d delta2) at a steering angle."""

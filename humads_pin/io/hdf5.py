@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
+import functools
 import hashlib
 import json
 import os
@@ -30,8 +31,12 @@ from humads_pin.io.outdir import prepare_output_dir  # noqa: F401  (re-exported)
 _LIBS = ("pin", "numpy", "scipy", "control", "h5py", "click", "matplotlib", "dask", "distributed")
 
 
+@functools.cache
 def git_revision() -> str:
-    """``git describe`` of the source checkout, or 'unknown' for an installed wheel."""
+    """``git describe`` of the source checkout, or 'unknown' for an installed wheel.
+
+    Asked once per process (a sweep writes a file per run; git takes ~12 ms): the code this
+    process runs is the code it imported, whatever the checkout does later."""
     try:
         out = subprocess.run(
             ["git", "describe", "--always", "--dirty", "--abbrev=12"],
@@ -47,6 +52,11 @@ def git_revision() -> str:
 
 def library_versions() -> dict[str, str]:
     """Python's and the numerical libraries' versions, for provenance."""
+    return dict(_library_versions())
+
+
+@functools.cache
+def _library_versions() -> dict[str, str]:
     vers = {"python": platform.python_version()}
     for lib in _LIBS:
         try:

@@ -19,6 +19,7 @@ through scipy.
 from __future__ import annotations
 
 import csv
+import functools
 import math
 from bisect import bisect_right
 from dataclasses import dataclass, field
@@ -283,8 +284,15 @@ LANE_CHANGE_SHAPES = {"minimum_jerk": minimum_jerk, "cosine": cosine_blend}
 
 
 def synthetic_overtake(params: SyntheticOvertakeParams | None = None) -> ReferenceTrace:
-    """ESTIMATE overtaking trace: left change, hold, right change (blend ``params.shape``)."""
-    p = SyntheticOvertakeParams() if params is None else params
+    """ESTIMATE overtaking trace: left change, hold, right change (blend ``params.shape``).
+
+    The same parameters give the same trace object: a trace is immutable (read-only arrays)
+    and building one takes ~20 ms, a third of a compiled run, so a sweep builds it once."""
+    return _synthetic_overtake(SyntheticOvertakeParams() if params is None else params)
+
+
+@functools.lru_cache(maxsize=16)
+def _synthetic_overtake(p: SyntheticOvertakeParams) -> ReferenceTrace:
     n = round(p.total_duration_s / p.sample_period_s) + 1
     t = np.arange(n) * p.sample_period_s
     blend = LANE_CHANGE_SHAPES[p.shape]

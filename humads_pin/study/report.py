@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from humads_pin.study.conditions import CONDITIONS, STUDY_CONDITIONS
@@ -148,12 +148,23 @@ def write_report(runs: list[RunResult], out: Path, figures: bool = True) -> list
         import matplotlib
 
         matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # imported here once, inherited by the forks
 
+        from humads_pin.io.forked import default_processes, run_split
         from humads_pin.study.plots import FIGURES
 
-        for name, fn in FIGURES.items():
-            fig = fn(runs)
-            written.append(save_figure(fig, out / name))
-            plt.close(fig)
+        def draw(names: Iterable[str]) -> None:
+            for name in names:
+                fig = FIGURES[name](runs)
+                save_figure(fig, out / name)
+                plt.close(fig)
+
+        def leftovers(pid: int) -> None:  # what a killed drawing process left half-written
+            for p in out.glob(f".*.tmp-{pid}"):
+                p.unlink(missing_ok=True)
+
+        # Each figure takes 0.3-0.8 s (9 runs of 4400 samples): two per process at least.
+        names = list(FIGURES)
+        run_split(names, draw, default_processes(len(names), min_per_process=2), leftovers)
+        written += [out / name for name in names]
     return written

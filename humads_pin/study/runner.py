@@ -6,7 +6,6 @@ import contextlib
 import os
 import signal
 import sys
-import threading
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -14,6 +13,7 @@ from pathlib import Path
 from humads_pin.ads.protocol import make_assist
 from humads_pin.driver.controller import DRIVER_MODES, DriverGains, driver_mode
 from humads_pin.errors import InputError
+from humads_pin.io.forked import die_with_parent
 from humads_pin.study.closed_loop import Models, simulate
 from humads_pin.study.conditions import CONDITIONS
 from humads_pin.study.conditions import condition as lookup_condition
@@ -122,35 +122,12 @@ def run(
 _WORKER_MODELS: dict = {}
 
 
-def _die_with_parent(parent_pid: int) -> None:
-    """Tie a pool worker's life to the study process: when the parent dies (even by SIGKILL)
-    the worker gets SIGKILL from the kernel (Linux prctl PR_SET_PDEATHSIG), and, portably, a
-    watchdog thread ends it once its parent pid changes (re-parented to init)."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() != parent_pid:  # the parent died before the prctl took effect
-        os._exit(1)
-
-    def watch() -> None:
-        while os.getppid() == parent_pid:
-            time.sleep(0.5)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="humads-parent-watchdog", daemon=True).start()
-
-
 def _init_worker(scenario: Scenario, parent_pid: int | None = None) -> None:
     """Pool initializer: die with the parent; ignore Ctrl-C and SIGTERM (the parent handles
     them and saves the finished runs); build the models once, unless the process was forked
     from a parent that already had them."""
     if parent_pid is not None:
-        _die_with_parent(parent_pid)
+        die_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     if "models" not in _WORKER_MODELS:

@@ -3,4 +3,4 @@
 from humads_pin.cli.common import run
 from humads_pin.cli.sweep import main
 
-run(main)
+run(main, fast_exit=True)

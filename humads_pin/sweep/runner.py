@@ -1,9 +1,11 @@
 """Parameter sweeps of the overtaking run on Dask (``humads sweep``).
 
-The driver process plans the runs (humads_pin.sweep_spec), skips those with a finished part
-file, submits the rest to a Dask distributed cluster (a local one by default) and writes each
-result as it arrives (humads_pin.sweep_store). Workers build the Pinocchio model and posture
-table once per process and reuse them. docs/sweeps.md describes the spec, hashing and resume.
+The driver process plans the runs (humads_pin.sweep.spec), skips those with a finished part
+file, runs the rest and writes each result as it arrives (humads_pin.sweep.store). By default it
+runs them itself while the runs left are projected to finish sooner than a local Dask cluster
+could start (``DASK_START_S``), then hands the rest to one; ``--workers`` or ``--scheduler`` send
+every run to Dask. Workers build the Pinocchio model and posture table once per process and
+reuse them. docs/sweeps.md describes the spec, hashing, resume and this choice.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import math
 import os
 import re
 import socket
@@ -161,6 +164,14 @@ class Progress:
             )
         else:
             print(f"{text}  {label}".rstrip(), file=sys.stderr, flush=True)
+
+    def note(self, text: str) -> None:
+        """One line of its own between bar updates (e.g. a change of executor)."""
+        if not self.enabled:
+            return
+        if self.tty and 0 < self.done < self.total:
+            print(file=sys.stderr)
+        print(f"sweep: {text}", file=sys.stderr, flush=True)
 
     def close(self) -> None:
         """End the bar's line on a terminal."""
@@ -336,6 +347,81 @@ def run_sweep(
         )
 
 
+#: Start-up of Dask on this machine class: a LocalCluster of two spawned worker processes up
+#: (about 1 s), and each worker's first run, which imports Pinocchio and numba and builds the
+#: models (about 3 s more); measured in docs/performance.md.
+DASK_START_S = 4.0
+#: Projected work (in one process) below which a sweep without --workers/--scheduler runs on
+#: this machine without Dask: twice Dask's start-up, the point where two Dask workers would
+#: first finish sooner than this process alone. Above it Dask's start-up is small against the
+#: work, and its nanny replaces a worker that dies (a forked pool cannot).
+LOCAL_WORK_S = 2.0 * DASK_START_S
+#: Projected work below which the runs left stay in this one process: forking a pool and
+#: feeding it costs about 0.1 s (a 22 s compiled run takes 0.05 s).
+POOL_MIN_S = 0.5
+
+
+def _run_here(
+    runs: Sequence[RunSpec], out: Path, save_signals: bool, bar: Progress, budget_s: float
+) -> tuple[int, list[RunSpec]]:
+    """Run on this machine without Dask while the runs left are projected to take at most
+    ``budget_s`` in one process; the rest is for Dask.
+
+    The first run goes in this process: it builds the models and times a run. The projection
+    is then the median simulation time of the runs done times the runs left, plus the first
+    run's set-up (model building) times the models the runs left still need. The rest run in
+    a pool of forked processes (one per core), which inherit the models and the compiled code,
+    unless they are projected to take under ``POOL_MIN_S``. Each result is written as it
+    comes, as on the Dask path. Returns the number failed and the runs left for Dask.
+    """
+    from concurrent.futures import as_completed
+
+    from humads_pin.io.forked import can_fork, fork_pool
+    from humads_pin.study.closed_loop import Models
+
+    keys = [Models.cache_key(r.scenario) if r.scenario is not None else "" for r in runs]
+    walls: list[float] = []
+    setup_s = 0.0
+    failed = 0
+
+    def record(r: RunSpec, res: dict[str, Any]) -> None:
+        nonlocal failed
+        write_part(out, r, res)
+        walls.append(float(res.get("wall_time_s", math.inf)))
+        failed += res["status"] != "ok"
+        bar.update(res["status"] == "ok", f"{r.condition} {r.mode} {r.run_id[:12]}")
+
+    def projected(i: int) -> float:
+        if not walls:
+            return 0.0
+        new_models = len(set(keys[i:]) - set(_MODELS))
+        return sorted(walls)[len(walls) // 2] * (len(runs) - i) + setup_s * new_models
+
+    for i, r in enumerate(runs):
+        if projected(i) > budget_s:
+            return failed, list(runs[i:])
+        n = min(os.cpu_count() or 1, len(runs) - i)
+        if walls and n > 1 and projected(i) > POOL_MIN_S and can_fork():
+            with fork_pool(n) as pool:
+                futures = {
+                    pool.submit(run_one, q.scenario, q.condition, q.mode, save_signals): q
+                    for q in runs[i:]
+                }
+                for fut in as_completed(futures):
+                    try:
+                        res = fut.result()
+                    except Exception as exc:  # the worker died (BrokenProcessPool)
+                        res = {"status": "failed", "error": _one_line(exc)}
+                    record(futures[fut], res)
+            return failed, []
+        fresh = keys[i] not in _MODELS
+        t0 = time.perf_counter()
+        record(r, run_one(r.scenario, r.condition, r.mode, save_signals))
+        if fresh:  # what this run spent besides simulating: building its models, mostly
+            setup_s = max(setup_s, time.perf_counter() - t0 - walls[-1])
+    return failed, []
+
+
 def _run_locked(
     spec, base, runs, out, workers, scheduler, save_signals, plots, max_runs, progress, t0
 ) -> SweepOutcome:
@@ -345,10 +431,19 @@ def _run_locked(
     if max_runs is not None:
         todo = todo[:max_runs]
     sims = [r for r in todo if r.scenario is not None]
+    # Without --workers or --scheduler a sweep starts here and hands the runs left to a local
+    # Dask cluster once they are projected to outlast its start-up (a 20-run sweep of 0.05 s
+    # runs never starts one); with either option every run goes to Dask.
+    here = workers is None and scheduler is None
     failed = 0
     finished = False
-    # Connect first: a bad --scheduler fails before anything is written.
-    with dask_client(workers, scheduler, len(sims)) if sims else contextlib.nullcontext() as client:
+    with contextlib.ExitStack() as cluster:
+        # Connect first: a bad --scheduler fails before anything is written.
+        client = (
+            cluster.enter_context(dask_client(workers, scheduler, len(sims)))
+            if (sims and not here)
+            else None
+        )
         if any(r.scenario.simulation.engine == "compiled" for r in sims):
             from humads_pin.study.closed_loop import warm_up_compiled
 
@@ -361,8 +456,15 @@ def _run_locked(
                 write_part(out, r, {"status": "failed", "error": r.error})
                 failed += 1
                 bar.update(False, f"{r.condition} {r.mode} {r.run_id[:12]}")
-            if sims:
-                failed += _execute(client, sims, out, save_signals, bar)
+            rest = sims
+            if here and rest:
+                n_failed, rest = _run_here(rest, out, save_signals, bar, LOCAL_WORK_S)
+                failed += n_failed
+                if rest:
+                    bar.note(f"starting Dask for the {len(rest)} runs left")
+                    client = cluster.enter_context(dask_client(None, None, len(rest)))
+            if rest:
+                failed += _execute(client, rest, out, save_signals, bar)
             finished = True
         finally:
             bar.close()
@@ -371,14 +473,15 @@ def _run_locked(
                 rebuild_combined(out, spec, runs, _file_attrs(spec, base, save_signals), records),
                 write_csv(out, spec, runs, records),
             ]
-            if finished and plots:
-                # Nothing new since the last call (a resume that ran nothing): the plots on disk
-                # already show these records; redrawing dozens of figures is most of the time.
-                existing = sorted((out / PLOTS_DIR).glob("*.png"))
-                if bar.done == 0 and existing:
-                    files += existing
-                else:
-                    files += write_plots(out, spec, runs, records)
+    # The cluster is down before the plots: they need none of it.
+    if finished and plots:
+        # Nothing new since the last call (a resume that ran nothing): the plots on disk
+        # already show these records; redrawing dozens of figures is most of the time.
+        existing = sorted((out / PLOTS_DIR).glob("*.png"))
+        if bar.done == 0 and existing:
+            files += existing
+        else:
+            files += write_plots(out, spec, runs, records)
     not_ok = sum(not (records.get(r.run_id) and records[r.run_id].ok) for r in runs)
     return SweepOutcome(
         out, len(runs), skipped, bar.done, failed, not_ok, time.perf_counter() - t0, tuple(files)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,7 +29,6 @@ from humads_pin.io.hdf5 import (
     Signal,
     atomic_path,
     provenance,
-    save_figure,
     verify_datasets,
     write_hdf5,
 )
@@ -256,65 +255,223 @@ def pretty_label(key: str) -> str:
     return key.replace(".", " ").replace("_", " ")
 
 
+def plotted_metrics(ok: Sequence[RunRecord]) -> tuple[list[str], list[str]]:
+    """The numeric metrics worth a figure, and those left out because they do not vary: every
+    run has the same value (e.g. the nominal-posture torques in a sweep of ADS parameters)."""
+    keys: list[str] = []
+    constant: list[str] = []
+    for k in metric_keys({r.run_id: r for r in ok}):
+        vals = [rec.metrics.get(k, math.nan) for rec in ok]
+        if any(isinstance(v, bool) for v in vals):
+            continue
+        finite = {v for v in vals if math.isfinite(v)}
+        # No variation: one value in every run, or no finite value at all (a mix of values
+        # and NaN does vary: it shows where a metric is undefined).
+        same = not finite or (len(finite) == 1 and all(math.isfinite(v) for v in vals))
+        (constant if same else keys).append(k)
+    return keys, constant
+
+
+#: Shades of the values of the other grid parameters in a panel: lightest (smallest) .. full.
+_SHADE_MIN = 0.3
+#: Resolution of the sweep's plots [dots per inch]: dozens of diagnostic figures, kept quick.
+_PLOT_DPI = 90
+#: At most this many entries in a panel's key of shades (evenly spaced when there are more).
+_SHADE_KEYS = 8
+
+
+def _shade(colour: str, level: float) -> tuple[float, float, float]:
+    """``colour`` mixed with white: ``level`` 1 is the colour itself, 0 is ``_SHADE_MIN`` of it."""
+    from matplotlib.colors import to_rgb
+
+    w = _SHADE_MIN + (1.0 - _SHADE_MIN) * level
+    return tuple(1.0 - w * (1.0 - c) for c in to_rgb(colour))  # type: ignore[return-value]
+
+
 def write_plots(
-    out: Path, spec: SweepSpec, runs: Sequence[RunSpec], records: Mapping[str, RunRecord]
+    out: Path,
+    spec: SweepSpec,
+    runs: Sequence[RunSpec],
+    records: Mapping[str, RunRecord],
+    processes: int | None = None,
 ) -> list[Path]:
-    """One PNG per numeric metric, one panel per varied parameter, one colour per condition."""
+    """One PNG per numeric metric that varies, one panel per varied parameter.
+
+    Colour is the condition, the marker the driver mode, and the shade of a line the values
+    of the other grid parameters it holds fixed (lighter: smaller; each panel has a key). Runs
+    of sampled axes are drawn as points. Metrics with one value in every run are left out
+    (``plotted_metrics``). The figures are drawn by ``processes`` forked processes (default: one
+    per core, ``io.forked``), each building its figure once and changing only data and labels
+    from metric to metric: every panel has the same lines, and building a figure costs as much
+    as drawing it.
+    """
+    from humads_pin.io.forked import run_split
+
     if not spec.axes:
         return []
+    ok = [(r, records[r.run_id]) for r in runs if r.run_id in records and records[r.run_id].ok]
+    keys, _constant = plotted_metrics([rec for _, rec in ok])
+    if not keys:
+        return []
+    folder = out / PLOTS_DIR
+    folder.mkdir(exist_ok=True)
     import matplotlib
 
     matplotlib.use("Agg")
+    import matplotlib.pyplot  # noqa: F401  (imported once here, inherited by the forks)
+
+    def leftovers(pid: int) -> None:  # what a killed drawing process left half-written
+        for p in folder.glob(f".*.tmp-{pid}"):
+            p.unlink(missing_ok=True)
+
+    run_split(keys, lambda chunk: _draw_plots(folder, spec, ok, chunk), processes, leftovers)
+    return [folder / f"{key}.png" for key in keys]
+
+
+def _draw_plots(
+    folder: Path,
+    spec: SweepSpec,
+    ok: Sequence[tuple[RunSpec, RunRecord]],
+    keys: Iterable[str],
+    blit: bool = True,
+) -> None:
+    """Draw the figures of ``keys`` into ``folder`` (see ``write_plots``); ``blit=False`` draws
+    each figure whole, the reference the tests hold the blitted figures to."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.image
     import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.lines import Line2D
 
     from humads_pin.study.conditions import CONDITIONS
     from humads_pin.study.plots import COLOURS
 
-    ok = [(r, records[r.run_id]) for r in runs if r.run_id in records and records[r.run_id].ok]
-    keys = [
-        k
-        for k in metric_keys(records)
-        if not any(isinstance(rec.metrics.get(k), bool) for _, rec in ok)
-    ]
-    (out / PLOTS_DIR).mkdir(exist_ok=True)
-    written = []
-    for key in keys:
-        fig, axes = plt.subplots(
-            1, len(spec.axes), figsize=(4.6 * len(spec.axes), 3.6), squeeze=False
-        )
-        for ax, axis in zip(axes[0], spec.axes, strict=True):
-            others = [a.name for a in spec.axes if a is not axis]
-            groups: dict[tuple, list[tuple[float, float]]] = {}
-            for r, rec in ok:
-                v = r.value_dict
-                g = (r.condition, r.mode, *(v[o] for o in others))
-                groups.setdefault(g, []).append((v[axis.name], rec.metrics.get(key, math.nan)))
-            for g, pts in groups.items():
-                pts.sort()
-                # Each line is one condition/mode at fixed values of the other parameters.
-                fixed = ", ".join(f"{o}={v:g}" for o, v in zip(others, g[2:], strict=True))
-                label = f"{CONDITIONS[g[0]].label} {g[1]}" + (f" ({fixed})" if fixed else "")
-                ax.plot(
-                    [p[0] for p in pts],
-                    [p[1] for p in pts],
-                    marker=_MARKERS.get(g[1], "o"),
-                    ms=4,
-                    lw=0.8 if len(pts) > 1 else 0,
-                    alpha=0.8,
-                    color=COLOURS.get(g[0], "k"),
-                    label=label,
+    points_only = any(a.sampled for a in spec.axes)
+    grid_axes = [a for a in spec.axes if not a.sampled]
+    n = len(spec.axes)
+    has_key = len(grid_axes) > 1 or (len(grid_axes) == 1 and n > 1)
+    fig, axes = plt.subplots(1, n, figsize=((5.8 if has_key else 4.6) * n, 3.6), squeeze=False)
+    # Per panel: (axes, [(line, records in x order)]).
+    panels: list[tuple[Any, list[tuple[Any, list[RunRecord]]]]] = []
+    modes: dict[tuple[str, str], None] = {}
+    for ax, axis in zip(axes[0], spec.axes, strict=True):
+        others = [a.name for a in grid_axes if a is not axis]
+        groups: dict[tuple, list[tuple[float, RunRecord]]] = {}
+        for r, rec in ok:
+            v = r.value_dict
+            fixed = tuple(v[o] for o in others)
+            # Each group is one line: a condition and mode at fixed values of the other grid
+            # parameters (a sampled run is a point of its own).
+            g = (r.condition, r.mode, fixed, r.run_id if points_only else "")
+            groups.setdefault(g, []).append((v[axis.name], rec))
+        levels = sorted({g[2] for g in groups})
+        lines = []
+        for g, pts in groups.items():
+            pts.sort(key=lambda p: p[0])
+            level = levels.index(g[2]) / (len(levels) - 1) if len(levels) > 1 else 1.0
+            (ln,) = ax.plot(
+                [p[0] for p in pts],
+                [math.nan] * len(pts),
+                marker=_MARKERS.get(g[1], "o"),
+                ms=4,
+                lw=0 if points_only or len(pts) == 1 else 0.9,
+                color=_shade(COLOURS.get(g[0], "k"), level),
+            )
+            lines.append((ln, [p[1] for p in pts]))
+            modes[(g[0], g[1])] = None
+        if axis.scale == "log":
+            ax.set_xscale("log")
+        ax.set_xlabel(pretty_label(axis.name))
+        ax.grid(alpha=0.3)
+        if others and len(levels) > 1:
+            step = max(1, math.ceil(len(levels) / _SHADE_KEYS))
+            shown = [*levels[::step][: _SHADE_KEYS - 1], levels[-1]]
+            shown = list(dict.fromkeys(shown))
+            ax.legend(
+                [
+                    Line2D([], [], color=_shade("0.15", levels.index(f) / (len(levels) - 1)))
+                    for f in shown
+                ],
+                [", ".join(f"{x:g}" for x in f) for f in shown],
+                title="shade: "
+                + "\n".join(pretty_label(o) for o in others)
+                + ("" if len(shown) == len(levels) else f"\n({len(shown)} of {len(levels)})"),
+                title_fontsize=6,
+                fontsize=6,
+                loc="upper left",
+                bbox_to_anchor=(1.01, 1.0),
+                frameon=False,
+            )
+        panels.append((ax, lines))
+    fig.legend(
+        [
+            Line2D([], [], color=COLOURS.get(c, "k"), marker=_MARKERS.get(m, "o"), ms=4)
+            for c, m in modes
+        ],
+        [f"{CONDITIONS[c].label} {m}" for c, m in modes],
+        fontsize=7,
+        loc="upper right",
+        ncols=min(len(modes), 4),
+        frameon=False,
+    )
+    title = fig.suptitle("", fontsize=10, x=0.01, ha="left")
+    # Margins in inches (a key of shades needs ~1.3 in right of its panel), as fractions.
+    width = fig.get_figwidth()
+    left_in, right_in, gap_in = 0.65, (1.35 if has_key else 0.2), (2.0 if has_key else 0.75)
+    panel_in = (width - left_in - right_in - (n - 1) * gap_in) / n
+    fig.subplots_adjust(
+        left=left_in / width,
+        right=1.0 - right_in / width,
+        bottom=0.16,
+        top=0.8,
+        wspace=gap_in / panel_in,
+    )
+    # Only the lines, the y axes (ticks, grid, label) and the title change from metric to
+    # metric: the rest (x axes, keys, legend, spines) is drawn once and restored for each
+    # figure, the standard blitting of an Agg canvas (a full draw of each figure costs twice).
+    dynamic = [title, *(ax.yaxis for ax, _ in panels), *(ln for _, ls in panels for ln, _ in ls)]
+    fig.set_dpi(_PLOT_DPI)
+    try:
+        for artist in dynamic:
+            artist.set_animated(blit)
+        # The x limits of the static layer: from every run's x (finite stand-in y values).
+        for ax, lines in panels:
+            for ln, recs in lines:
+                ln.set_ydata([0.0] * len(recs))
+            ax.relim()
+            ax.autoscale_view()
+        fig.canvas.draw()
+        static = fig.canvas.copy_from_bbox(fig.bbox)  # type: ignore[attr-defined]
+        for key in keys:
+            fig.canvas.restore_region(static)  # type: ignore[attr-defined]
+            for ax, lines in panels:
+                for ln, recs in lines:
+                    ln.set_ydata([rec.metrics.get(key, math.nan) for rec in recs])
+                ax.set_ylabel(pretty_label(key))
+                ax.relim()
+                ax.autoscale_view(scalex=False)
+                if blit:
+                    ax.draw_artist(ax.yaxis)
+                    for ln, _ in lines:
+                        ax.draw_artist(ln)
+            title.set_text(f"{spec.name}: {pretty_label(key)}")
+            if blit:
+                fig.draw_artist(title)
+            else:
+                fig.canvas.draw()
+            with atomic_path(folder / f"{key}.png") as tmp:
+                # What savefig does with the canvas it has just drawn (same bytes).
+                matplotlib.image.imsave(
+                    tmp,
+                    np.asarray(fig.canvas.buffer_rgba()),  # type: ignore[attr-defined]
+                    format="png",
+                    dpi=_PLOT_DPI,
+                    metadata={
+                        "Software": f"Matplotlib version{matplotlib.__version__}, "
+                        "https://matplotlib.org/"
+                    },
                 )
-            if axis.scale == "log":
-                ax.set_xscale("log")
-            ax.set_xlabel(pretty_label(axis.name))
-            ax.set_ylabel(pretty_label(key))
-            ax.grid(alpha=0.3)
-        for ax in axes[0]:
-            ax.legend(fontsize=6)
-        fig.suptitle(f"{spec.name}: {pretty_label(key)}", fontsize=10)
-        # Fixed margins instead of tight_layout (a third of the plotting time, dozens of plots).
-        fig.subplots_adjust(left=0.1, right=0.97, bottom=0.16, top=0.86, wspace=0.32)
-        # One diagnostic plot per metric (dozens): a lower resolution keeps a sweep's end quick.
-        written.append(save_figure(fig, out / PLOTS_DIR / f"{key}.png", dpi=90))
+    finally:
         plt.close(fig)
-    return written

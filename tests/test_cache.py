@@ -1,0 +1,131 @@
+"""The on-disk cache (humads_pin.io.cache) and the posture table it serves: a hit equals a
+fresh solve bit for bit, any change to the model or the parameters misses, and a damaged,
+foreign, unwritable or disabled cache only costs time."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from humads_pin.driver.planner import PlannerParams, PostureTable, _table_key
+from humads_pin.io import cache
+from humads_pin.plant.dynamics import ArmWheelPlant
+
+
+@pytest.fixture
+def own_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv(cache.ENV, str(tmp_path / "cache"))
+    return tmp_path / "cache" / "posture"
+
+
+@pytest.fixture(scope="module")
+def fresh(driver_model):
+    """The table solved without the cache (the reference every hit must equal)."""
+    return PostureTable(ArmWheelPlant(driver_model), cache=False)
+
+
+def _no_solve(monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("solved although the cache holds the table")
+
+    monkeypatch.setattr(PostureTable, "_solve", staticmethod(refuse))
+
+
+def test_a_hit_is_the_fresh_solve_bit_for_bit(driver_model, fresh, own_cache, monkeypatch):
+    first = PostureTable(ArmWheelPlant(driver_model))  # solves, stores
+    assert len(list(own_cache.glob("*.npz"))) == 1
+    _no_solve(monkeypatch)
+    hit = PostureTable(ArmWheelPlant(driver_model))
+    for t in (first, hit):
+        assert np.array_equal(t.q_table, fresh.q_table)
+        assert np.array_equal(t.grid_rad, fresh.grid_rad)
+        assert np.array_equal(t._coef, fresh._coef)
+        assert t.max_hand_error_m == fresh.max_hand_error_m
+        assert np.array_equal(t.q_nominal, fresh.q_nominal)
+    d = 0.3
+    assert all(
+        np.array_equal(a, b) for a, b in zip(hit.evaluate(d), fresh.evaluate(d), strict=True)
+    )
+
+
+def test_the_key_covers_the_model_and_the_parameters(driver_model):
+    base = _table_key(ArmWheelPlant(driver_model), PlannerParams())[0]
+    longer = driver_model.copy()
+    # Move an elbow 1 mm: a different arm is a different table.
+    j = longer.getJointId(next(n for n in longer.names if n.endswith("elbow_flexion")))
+    longer.jointPlacements[j] = pin.SE3(
+        longer.jointPlacements[j].rotation, longer.jointPlacements[j].translation + 1e-3
+    )
+    heavier = driver_model.copy()
+    forearm = heavier.inertias[j]
+    assert forearm.mass > 0
+    heavier.inertias[j] = pin.Inertia(forearm.mass * 1.1, forearm.lever, forearm.inertia)
+    keys = {
+        base,
+        _table_key(ArmWheelPlant(longer), PlannerParams())[0],
+        # The table is kinematic, but the key covers the whole model.
+        _table_key(ArmWheelPlant(heavier), PlannerParams())[0],
+        _table_key(ArmWheelPlant(driver_model), PlannerParams(elbow_weight=2.0))[0],
+    }
+    assert len(keys) == 4
+    assert _table_key(ArmWheelPlant(driver_model.copy()), PlannerParams())[0] == base
+
+
+def test_a_miss_solves_and_stores_beside_the_others(driver_model, own_cache, monkeypatch):
+    PostureTable(ArmWheelPlant(driver_model))
+    calls = []
+    real = PostureTable._solve
+
+    def counting(*args):
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(PostureTable, "_solve", staticmethod(counting))
+    PostureTable(ArmWheelPlant(driver_model), PlannerParams(elbow_weight=2.0))
+    PostureTable(ArmWheelPlant(driver_model))  # the first one still hits
+    assert len(calls) == 1 and len(list(own_cache.glob("*.npz"))) == 2
+
+
+@pytest.mark.parametrize("damage", ["truncate", "foreign", "nan"])
+def test_a_damaged_entry_is_solved_again_and_replaced(driver_model, fresh, own_cache, damage):
+    key, about = _table_key(ArmWheelPlant(driver_model), PlannerParams())
+    arrays = {"grid_rad": fresh.grid_rad, "q_table": fresh.q_table}
+    arrays["hand_errors_m"] = np.zeros(fresh.grid_rad.size)
+    cache.save("posture", key, arrays, about)
+    entry = own_cache / f"{key}.npz"
+    if damage == "truncate":  # a half-copied file: not a zip any more
+        entry.write_bytes(entry.read_bytes()[:200])
+    elif damage == "foreign":  # a valid entry of another key, copied under this name
+        np.savez(entry, _key=np.array("0" * 64), **arrays)
+    else:  # right name and key, but a table that is not a solution
+        np.savez(entry, _key=np.array(key), **{**arrays, "q_table": arrays["q_table"] * np.nan})
+    again = PostureTable(ArmWheelPlant(driver_model))
+    assert np.array_equal(again.q_table, fresh.q_table)
+    stored = cache.load("posture", key)  # rewritten whole
+    assert stored is not None and np.array_equal(stored["q_table"], fresh.q_table)
+
+
+def test_off_and_unwritable_caches_only_cost_time(driver_model, tmp_path, monkeypatch):
+    monkeypatch.setenv(cache.ENV, "off")
+    assert cache.cache_dir() is None
+    PostureTable(ArmWheelPlant(driver_model))
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where the cache folder should be")
+    monkeypatch.setenv(cache.ENV, str(blocker))
+    t = PostureTable(ArmWheelPlant(driver_model))  # cannot write: no error
+    assert t.q_table.shape[1] == ArmWheelPlant(driver_model).n_arm
+    assert blocker.read_text().startswith("a file")
+
+
+def test_default_location_follows_xdg(monkeypatch, tmp_path):
+    monkeypatch.delenv(cache.ENV, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert cache.cache_dir() == tmp_path / "humads-pin"
+
+
+def test_digest_names_every_part():
+    a = cache.digest({"x": "1", "y": b"2"})
+    assert a == cache.digest({"y": b"2", "x": "1"})  # order-free
+    assert a != cache.digest({"x": "12", "y": b""})  # parts are length-delimited
+    assert a != cache.digest({"x": "1", "y": b"3"})

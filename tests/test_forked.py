@@ -1,0 +1,156 @@
+"""Forked helpers (humads_pin.io.forked): work split over children, redone when a child
+fails, serial beside other threads, and no child outliving an interrupted call."""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from humads_pin.io import forked
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux")
+
+
+@pytest.fixture(autouse=True)
+def _single_threaded():
+    """Every test here starts where forking is allowed: a thread left by another test (a Dask
+    client, say) would make the helpers run serially, and these tests meaningless."""
+    assert forked.can_fork(), f"threads alive: {threading.enumerate()}"
+
+
+def _writer(folder: Path, cost_s: float = 0.02):
+    def work(chunk):
+        for item in chunk:
+            time.sleep(cost_s)  # long enough for every process to take a share
+            (folder / f"{item}.{os.getpid()}").write_text(str(item))
+
+    return work
+
+
+def _done(folder: Path) -> dict[int, set[int]]:
+    """item -> pids that wrote it."""
+    out: dict[int, set[int]] = {}
+    for p in folder.iterdir():
+        item, pid = p.name.split(".")
+        out.setdefault(int(item), set()).add(int(pid))
+    return out
+
+
+def test_every_item_once_over_two_processes(tmp_path):
+    forked.run_split(list(range(10)), _writer(tmp_path), processes=2)
+    done = _done(tmp_path)
+    assert sorted(done) == list(range(10))
+    assert all(len(pids) == 1 for pids in done.values())
+    pids = set().union(*done.values())
+    assert len(pids) == 2 and os.getpid() in pids
+
+
+def test_items_of_uneven_cost_even_out(tmp_path):
+    """Each process takes the next item when it is free: one slow item does not hold up
+    the others queued behind it in the same process."""
+    cost = {0: 0.6}  # item 0 is as slow as the other eleven together
+
+    def work(chunk):
+        for item in chunk:
+            time.sleep(cost.get(item, 0.05))
+            (tmp_path / f"{item}.{os.getpid()}").write_text("")
+
+    t0 = time.monotonic()
+    forked.run_split(list(range(12)), work, processes=2)
+    wall = time.monotonic() - t0
+    done = _done(tmp_path)
+    assert sorted(done) == list(range(12))
+    (slow_pid,) = done[0]
+    # Whoever took the slow item did few others; fixed halves would be 0.6 + 5 x 0.05 s.
+    assert sum(slow_pid in p for p in done.values()) <= 3
+    assert wall < 0.6 + 5 * 0.05
+
+
+def test_a_failed_child_chunk_is_redone_here(tmp_path):
+    parent = os.getpid()
+    cleaned = []
+
+    def work(chunk):
+        if os.getpid() != parent:
+            for _ in chunk:  # takes one item, then dies in the middle of it
+                (tmp_path / f".half.tmp-{os.getpid()}").write_text("")  # what a crash leaves
+                raise RuntimeError("child fails")
+        _writer(tmp_path)(chunk)
+
+    def cleanup(pid):
+        cleaned.append(pid)
+        (tmp_path / f".half.tmp-{pid}").unlink()
+
+    forked.run_split(list(range(6)), work, processes=2, cleanup=cleanup)
+    done = _done(tmp_path)
+    assert sorted(done) == list(range(6))
+    assert all(pids == {parent} for pids in done.values())
+    assert len(cleaned) == 1 and cleaned[0] != parent
+
+
+def test_serial_while_another_thread_lives(tmp_path):
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert not forked.can_fork()
+        forked.run_split(list(range(8)), _writer(tmp_path), processes=2)
+    finally:
+        stop.set()
+        t.join()
+    assert set().union(*_done(tmp_path).values()) == {os.getpid()}
+
+
+def test_an_error_here_ends_the_children_at_once(tmp_path):
+    parent = os.getpid()
+    cleaned = []
+
+    def work(chunk):
+        if os.getpid() != parent:
+            (tmp_path / f"child.{os.getpid()}").write_text("")
+            time.sleep(60)
+            return
+        deadline = time.monotonic() + 10
+        while not list(tmp_path.glob("child.*")):  # the child is running
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        raise KeyboardInterrupt  # Ctrl-C while the parent draws its own chunk
+
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        forked.run_split([1, 2], work, processes=2, cleanup=cleaned.append)
+    assert time.monotonic() - t0 < 20
+    (child,) = (int(p.name.split(".")[1]) for p in tmp_path.glob("child.*"))
+    assert cleaned == [child]
+    with pytest.raises(ProcessLookupError):  # killed and reaped
+        os.kill(child, 0)
+
+
+def _pid_after(s: float) -> int:
+    time.sleep(s)
+    return os.getpid()
+
+
+def test_fork_pool_runs_in_children_and_ends_them_on_an_exception():
+    with forked.fork_pool(2) as pool:
+        pids = set(pool.map(_pid_after, [0.05] * 4))
+    assert os.getpid() not in pids and 1 <= len(pids) <= 2
+    with pytest.raises(RuntimeError), forked.fork_pool(2) as pool:
+        fut = pool.submit(_pid_after, 60.0)
+        time.sleep(0.2)
+        procs = list(pool._processes.values())  # type: ignore[attr-defined]
+        raise RuntimeError("the caller fails")
+    assert not fut.done() or fut.cancelled() or fut.exception() is not None
+    assert procs and all(not p.is_alive() for p in procs)
+
+
+def test_default_processes():
+    cores = os.cpu_count() or 1
+    assert forked.default_processes(0) == 1
+    assert forked.default_processes(3) == 1  # under 4 items per process: one
+    assert forked.default_processes(1000) == cores
