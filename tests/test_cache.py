@@ -4,6 +4,8 @@ foreign, unwritable or disabled cache only costs time."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -87,19 +89,45 @@ def test_a_miss_solves_and_stores_beside_the_others(driver_model, own_cache, mon
     assert len(calls) == 1 and len(list(own_cache.glob("*.npz"))) == 2
 
 
-@pytest.mark.parametrize("damage", ["truncate", "foreign", "nan"])
+def fresh_errors(model, table) -> np.ndarray:
+    """The hand-rim distance of every row of ``table`` [m] (what the solver stores)."""
+    from humads_pin.driver.planner import MarkerIK
+
+    plant = ArmWheelPlant(model)
+    ik = MarkerIK(plant, PlannerParams())
+    q = pin.neutral(plant.model)
+    out = []
+    for row, delta in zip(table.q_table, table.grid_rad, strict=True):
+        q[: plant.n_arm], q[plant.wheel_idx] = row, delta
+        out.append(ik.hand_errors_m(q).max())
+    return np.array(out)
+
+
+@pytest.mark.parametrize("damage", ["truncate", "foreign", "nan", "npy", "moved", "nan_errors"])
 def test_a_damaged_entry_is_solved_again_and_replaced(driver_model, fresh, own_cache, damage):
     key, about = _table_key(ArmWheelPlant(driver_model), PlannerParams())
     arrays = {"grid_rad": fresh.grid_rad, "q_table": fresh.q_table}
-    arrays["hand_errors_m"] = np.zeros(fresh.grid_rad.size)
+    arrays["hand_errors_m"] = fresh_errors(driver_model, fresh)
     cache.save("posture", key, arrays, about)
+    assert PostureTable._valid(ArmWheelPlant(driver_model), PlannerParams(), fresh.grid_rad, arrays)
     entry = own_cache / f"{key}.npz"
     if damage == "truncate":  # a half-copied file: not a zip any more
         entry.write_bytes(entry.read_bytes()[:200])
     elif damage == "foreign":  # a valid entry of another key, copied under this name
         np.savez(entry, _key=np.array("0" * 64), **arrays)
-    else:  # right name and key, but a table that is not a solution
+    elif damage == "nan":  # right name and key, but a table that is not a solution
         np.savez(entry, _key=np.array(key), **{**arrays, "q_table": arrays["q_table"] * np.nan})
+    elif damage == "npy":  # a bare array under the entry's name
+        with entry.open("wb") as fh:
+            np.save(fh, fresh.q_table)
+    elif damage == "moved":  # a posture 0.3 rad off with its errors copied: the hands miss
+        np.savez(entry, _key=np.array(key), **{**arrays, "q_table": arrays["q_table"] + 0.3})
+    else:  # the hand errors say nothing (NaN passes a "> tolerance" test)
+        np.savez(
+            entry,
+            _key=np.array(key),
+            **{**arrays, "hand_errors_m": arrays["hand_errors_m"] * np.nan},
+        )
     again = PostureTable(ArmWheelPlant(driver_model))
     assert np.array_equal(again.q_table, fresh.q_table)
     stored = cache.load("posture", key)  # rewritten whole
@@ -129,3 +157,25 @@ def test_digest_names_every_part():
     assert a == cache.digest({"y": b"2", "x": "1"})  # order-free
     assert a != cache.digest({"x": "12", "y": b""})  # parts are length-delimited
     assert a != cache.digest({"x": "1", "y": b"3"})
+
+
+def test_a_killed_writers_temporary_entry_is_removed(tmp_path, monkeypatch):
+    monkeypatch.setenv(cache.ENV, str(tmp_path))
+    folder = tmp_path / "posture"
+    folder.mkdir()
+    import subprocess
+    import sys
+
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    orphan = folder / f".abc.tmp-{int(dead.stdout)}.npz"  # its writer has exited
+    orphan.write_bytes(b"half")
+    mine = folder / f".def.tmp-{os.getpid()}.npz"  # a live writer's: left alone
+    mine.write_bytes(b"half")
+    cache.save("posture", "k" * 64, {"a": np.zeros(2)}, {})
+    assert not orphan.exists() and mine.exists()
+    assert np.array_equal(cache.load("posture", "k" * 64)["a"], np.zeros(2))

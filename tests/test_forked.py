@@ -131,22 +131,72 @@ def test_an_error_here_ends_the_children_at_once(tmp_path):
         os.kill(child, 0)
 
 
-def _pid_after(s: float) -> int:
-    time.sleep(s)
-    return os.getpid()
+def _task(x):
+    if x == "crash":
+        os._exit(7)
+    if x == "segfault":
+        import ctypes
+
+        ctypes.string_at(0)
+    if x == "raise":
+        raise ValueError("bad\n  value")
+    if x == "slow":
+        time.sleep(60)
+    return x * 2, os.getpid()
 
 
-def test_fork_pool_runs_in_children_and_ends_them_on_an_exception():
-    with forked.fork_pool(2) as pool:
-        pids = set(pool.map(_pid_after, [0.05] * 4))
-    assert os.getpid() not in pids and 1 <= len(pids) <= 2
-    with pytest.raises(RuntimeError), forked.fork_pool(2) as pool:
-        fut = pool.submit(_pid_after, 60.0)
-        time.sleep(0.2)
-        procs = list(pool._processes.values())  # type: ignore[attr-defined]
-        raise RuntimeError("the caller fails")
-    assert not fut.done() or fut.cancelled() or fut.exception() is not None
-    assert procs and all(not p.is_alive() for p in procs)
+def test_fork_each_isolates_every_task():
+    """A task whose process dies costs no other task, and says how it died."""
+    got = {}
+    left = forked.fork_each(
+        [1, "crash", 2, "segfault", 3, "raise"],
+        _task,
+        2,
+        lambda t, r, e: got.__setitem__(t, (r, e)),
+    )
+    assert left == []
+    assert {t: r[0] for t, (r, e) in got.items() if r} == {1: 2, 2: 4, 3: 6}
+    pids = {r[1] for r, _ in got.values() if r}
+    assert len(pids) == 3 and os.getpid() not in pids  # a process per task
+    assert got["crash"] == (None, "its process exited with code 7 before returning a result")
+    assert got["segfault"] == (None, "its process died of SIGSEGV")
+    assert got["raise"] == (None, "ValueError: bad value")
+
+
+def test_fork_each_stops_starting_when_told_and_returns_the_rest():
+    started = []
+
+    def more():
+        started.append(1)
+        return len(started) <= 2
+
+    got = []
+    left = forked.fork_each([1, 2, 3, 4], _task, 1, lambda t, r, e: got.append(t), more)
+    assert got == [1, 2] and left == [3, 4]
+
+
+def test_fork_each_interrupted_ends_its_children(tmp_path):
+    mark = tmp_path / "slow.pid"
+
+    def fn(x):
+        if x == "slow":
+            mark.write_text(str(os.getpid()))
+            time.sleep(60)
+        return x
+
+    def done(t, r, e):
+        deadline = time.monotonic() + 10
+        while not mark.exists():  # the slow one is running
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        raise KeyboardInterrupt  # Ctrl-C while it still runs
+
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        forked.fork_each([1, "slow"], fn, 2, done)
+    assert time.monotonic() - t0 < 20
+    with pytest.raises(ProcessLookupError):  # killed and reaped
+        os.kill(int(mark.read_text()), 0)
 
 
 def test_default_processes():

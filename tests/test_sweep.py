@@ -333,8 +333,6 @@ def _workers(h5: Path) -> list[str]:
 def test_short_sweep_runs_here_and_equals_dask(tmp_path, scheduler, monkeypatch):
     """Without --workers/--scheduler a short sweep never starts Dask; its results are the
     Dask path's, bit for bit."""
-    import socket
-
     import humads_pin.sweep.runner as sw
 
     p = _spec(tmp_path, _FOUR_RUNS)
@@ -346,43 +344,63 @@ def test_short_sweep_runs_here_and_equals_dask(tmp_path, scheduler, monkeypatch)
         m.setattr(sw, "dask_client", no_dask)
         here = sw.run_sweep(p, tmp_path / "here", progress=False)
     assert (here.n_run, here.n_failed) == (4, 0)
-    # Runs of 1.5 s (0.01 s each) stay in this process: a pool would cost more than them.
-    assert set(_workers(tmp_path / "here" / "sweep.h5")) == {
-        f"{socket.gethostname()}:{os.getpid()}"
-    }
+    # A forked process of its own per run.
+    pids = [int(w.split(":")[1]) for w in _workers(tmp_path / "here" / "sweep.h5")]
+    assert len(set(pids)) == 4 and os.getpid() not in pids
     dask = sw.run_sweep(p, tmp_path / "dask", scheduler=scheduler, plots=False, progress=False)
     assert dask.n_run == 4
-    assert os.getpid() not in {int(w.split(":")[1]) for w in _workers(tmp_path / "dask/sweep.h5")}
     assert _metrics_by_run(tmp_path / "here/sweep.h5") == _metrics_by_run(
         tmp_path / "dask/sweep.h5"
     )
     assert sorted(p.name for p in (tmp_path / "here" / "plots").glob("*.png"))
 
 
-def test_forked_pool_runs_the_rest_with_the_same_results(tmp_path, monkeypatch):
-    import socket
+_CRASHING_ASSIST = """
+import os
 
+
+class Crash:
+    def __init__(self, mode: float = 0.0):
+        self.mode = mode
+
+    def torque(self, obs):
+        if obs.time_s > 0.2:
+            if self.mode == 1.0:
+                os._exit(7)
+            if self.mode == 2.0:
+                import ctypes
+
+                ctypes.string_at(0)
+        return 0.0
+"""
+
+
+def test_a_plug_in_that_kills_its_process_fails_its_run_only(tmp_path):
+    """A segfault or os._exit in an assist takes its own run down, named in one line; the
+    other runs finish, and a resume retries only the two that died."""
     import humads_pin.sweep.runner as sw
-    from humads_pin.io.forked import can_fork
 
-    if (os.cpu_count() or 1) < 2:
-        pytest.skip("one core: no pool")
-    assert can_fork()
-    p = _spec(tmp_path, _FOUR_RUNS)
-    monkeypatch.setattr(sw, "POOL_MIN_S", 0.0)  # any projected work goes to the pool
-    pool = sw.run_sweep(p, tmp_path / "pool", plots=False, progress=False)
-    assert (pool.n_run, pool.n_failed) == (4, 0)
-    pids = [int(w.split(":")[1]) for w in _workers(tmp_path / "pool" / "sweep.h5")]
-    # The first run here (it builds the models the forks inherit), the other three forked.
-    assert pids.count(os.getpid()) == 1 and len(set(pids)) >= 2
-    monkeypatch.setattr(sw, "POOL_MIN_S", float("inf"))
-    assert sw.run_sweep(p, tmp_path / "serial", plots=False, progress=False).n_run == 4
-    assert set(_workers(tmp_path / "serial" / "sweep.h5")) == {
-        f"{socket.gethostname()}:{os.getpid()}"
-    }
-    assert _metrics_by_run(tmp_path / "pool/sweep.h5") == _metrics_by_run(
-        tmp_path / "serial/sweep.h5"
+    (tmp_path / "crash.py").write_text(_CRASHING_ASSIST)
+    base = SHORT_BASE + '[ads]\ncontroller = "crash.py:Crash"\n'
+    p = _spec(
+        tmp_path,
+        'conditions = ["no_conflict"]\nmodes = ["relaxed"]\n[parameters]\n'
+        '"ads.params.mode" = [1.0, 0.0, 2.0, 0.5]\n',
+        base=base,
     )
+    res = sw.run_sweep(p, tmp_path / "out", plots=False, progress=False)
+    assert (res.n_run, res.n_failed) == (4, 2)
+    errors = {
+        g["parameters"]["ads.params.mode"]: g["attrs"]["error"]
+        for g in _groups(tmp_path / "out" / "sweep.h5").values()
+    }
+    assert errors[1.0] == (
+        "its process exited with code 7 before returning a result (run no_conflict relaxed)"
+    )
+    assert errors[2.0] == "its process died of SIGSEGV (run no_conflict relaxed)"
+    assert errors[0.0] == errors[0.5] == ""
+    again = sw.run_sweep(p, tmp_path / "out", plots=False, progress=False)
+    assert (again.n_skipped, again.n_run, again.n_failed) == (2, 2, 2)
 
 
 def test_projected_long_sweep_hands_the_rest_to_dask(tmp_path, scheduler, monkeypatch):
@@ -402,11 +420,14 @@ def test_projected_long_sweep_hands_the_rest_to_dask(tmp_path, scheduler, monkey
 
     monkeypatch.setattr(sw, "LOCAL_WORK_S", 0.0)
     monkeypatch.setattr(sw, "dask_client", test_cluster)
+    n_here = min(os.cpu_count() or 1, 4)  # one run per core starts before any is timed
+    if n_here == 4:
+        pytest.skip("4 cores: every run starts before the first is timed")
     res = sw.run_sweep(_spec(tmp_path, _FOUR_RUNS), tmp_path / "out", plots=False, progress=False)
     assert (res.n_run, res.n_failed, res.n_not_ok) == (4, 0, 0)
-    assert calls == [(None, None, 3)]  # after the first run, a local cluster for the 3 left
-    pids = [int(w.split(":")[1]) for w in _workers(tmp_path / "out" / "sweep.h5")]
-    assert pids.count(os.getpid()) == 1
+    assert calls == [(None, None, 4 - n_here)]  # a local cluster for the runs left
+    workers = {g["attrs"]["worker"] for g in _groups(tmp_path / "out" / "sweep.h5").values()}
+    assert len(workers) == n_here + 1  # a child per run here, then the one Dask worker
 
 
 def test_ctrl_c_on_the_local_path_keeps_runs_and_leaves_no_process(tmp_path):
@@ -436,7 +457,7 @@ def test_ctrl_c_on_the_local_path_keeps_runs_and_leaves_no_process(tmp_path):
     )
     parts = out / "sweep.parts"
     deadline = time.monotonic() + 90
-    while not (parts.is_dir() and len(list(parts.glob("*.h5"))) >= 2) and proc.poll() is None:
+    while not (parts.is_dir() and any(parts.glob("*.h5"))) and proc.poll() is None:
         assert time.monotonic() < deadline
         time.sleep(0.01)
     os.killpg(proc.pid, signal.SIGINT)
@@ -527,3 +548,43 @@ def test_plots_blitted_drawn_whole_and_forked_agree(tmp_path):
     # The two figures differ from each other (the data and labels did change).
     a, b = (matplotlib.image.imread(p) for p in one)
     assert (abs(a - b).max(axis=2) > 1e-6).mean() > 1e-3
+
+
+def test_a_resume_draws_the_plots_an_interrupt_left_out(tmp_path):
+    from humads_pin.sweep import store
+
+    spec, runs = _plan(_spec(tmp_path, _FOUR_RUNS))
+    records = _fake_records(
+        runs, lambda r: {"a_m": r.value_dict["ads.gain_nm_per_rad"], "b_n": len(r.condition)}
+    )
+    (tmp_path / "out").mkdir()
+    a, b = store.write_plots(tmp_path / "out", spec, runs, records)
+    b.unlink()  # the drawing was interrupted after the first figure
+    before = a.stat().st_mtime_ns
+    again = store.write_plots(tmp_path / "out", spec, runs, records, missing_only=True)
+    assert again == [a, b] and b.is_file()
+    assert a.stat().st_mtime_ns == before  # kept: the records did not change
+
+
+def test_a_closed_stdout_does_not_stop_the_sweep(tmp_path):
+    """With stdout closed (a daemon, `>&-`) the sweep still runs and writes everything."""
+    p = _spec(
+        tmp_path,
+        'conditions = ["no_conflict"]\nmodes = ["relaxed"]\n[parameters]\n'
+        '"ads.gain_nm_per_rad" = [50.0, 90.0]\n',
+    )
+    proc = subprocess.run(
+        [sys.executable, "-m", "humads_pin.sweep", str(p), "--out", str(tmp_path / "out")],
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdin=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: os.close(1),
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    with h5py.File(tmp_path / "out" / "sweep.h5") as f:
+        assert f.attrs["n_ok"] == 2
+    assert len(list((tmp_path / "out" / "plots").glob("*.png"))) > 5

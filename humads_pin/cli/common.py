@@ -24,6 +24,7 @@ import click
 
 from humads_pin.errors import HumadsError
 from humads_pin.io.config import MAX_LINE, shorten
+from humads_pin.io.forked import flush_std
 
 
 def _line(text: str) -> str:
@@ -122,8 +123,7 @@ def run(command: click.Command, args: list[str] | None = None, *, fast_exit: boo
         if code == 130 or (fast_exit and threading.active_count() == 1):
             if not isinstance(exc.code, int | None):
                 click.echo(exc.code, err=True)  # what sys.exit("message") would print
-            sys.stdout.flush()
-            sys.stderr.flush()
+            flush_std()
             os._exit(code)
         raise
 

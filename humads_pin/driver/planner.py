@@ -218,13 +218,7 @@ class PostureTable:
         i0 = n_half_lo
         key, about = _table_key(plant, p) if cache else ("", {})
         hit = disk.load("posture", key) if cache else None
-        if (
-            hit is not None
-            and hit.get("q_table", np.empty(0)).shape == (grid.size, plant.n_arm)
-            and hit.get("hand_errors_m", np.empty(0)).shape == (grid.size,)
-            and np.array_equal(hit.get("grid_rad", np.empty(0)), grid)
-            and np.all(np.isfinite(hit["q_table"]))
-        ):
+        if hit is not None and self._valid(plant, p, grid, hit):
             table, errs = hit["q_table"], hit["hand_errors_m"]
         else:
             table, errs = self._solve(plant, p, grid, i0)
@@ -259,6 +253,33 @@ class PostureTable:
         #: current wheel angle.
         self.reach = (p.reach_soft_fraction * reach, reach)
         self.error_reach = (p.error_soft_fraction * p.error_reach_rad, p.error_reach_rad)
+
+    @staticmethod
+    def _valid(
+        plant: ArmWheelPlant, p: PlannerParams, grid: np.ndarray, hit: dict[str, np.ndarray]
+    ) -> bool:
+        """Whether a cached table is this one: the shapes and grid match, and its postures put
+        the hands where it says, within the tolerance (forward kinematics of every row, ~10 ms:
+        a damaged or foreign table that a hash cannot catch is solved again)."""
+        table = hit.get("q_table", np.empty(0))
+        errs = hit.get("hand_errors_m", np.empty(0))
+        if not (
+            table.shape == (grid.size, plant.n_arm)
+            and errs.shape == (grid.size,)
+            and np.array_equal(hit.get("grid_rad", np.empty(0)), grid)
+            and np.all(np.isfinite(table))
+            and np.all(np.isfinite(errs))
+        ):
+            return False
+        ik = MarkerIK(plant, p)
+        q = pin.neutral(plant.model)
+        for i, delta in enumerate(grid):
+            q[: plant.n_arm] = table[i]
+            q[plant.wheel_idx] = delta
+            e = ik.hand_errors_m(q).max()
+            if not abs(e - errs[i]) <= 1e-9 + 1e-6 * errs[i] or e > p.hand_tolerance_m:
+                return False
+        return True
 
     @staticmethod
     def _solve(

@@ -15,7 +15,6 @@ import contextlib
 import hashlib
 import json
 import os
-import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -54,11 +53,14 @@ def load(kind: str, key: str) -> dict[str, np.ndarray] | None:
         return None
     path = folder / kind / f"{key}.npz"
     try:
-        with np.load(path, allow_pickle=False) as z:
+        z = np.load(path, allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile):  # a bare .npy under an .npz name
+            return None
+        with z:
             if str(z["_key"]) != key:  # a renamed or truncated-and-padded file
                 return None
             return {k: z[k] for k in z.files if not k.startswith("_")}
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+    except Exception:  # whatever a damaged file raises: it only costs the time to redo it
         return None
 
 
@@ -71,6 +73,7 @@ def save(kind: str, key: str, arrays: Mapping[str, np.ndarray], about: Mapping[s
     with contextlib.suppress(OSError, ValueError):
         target = folder / kind
         target.mkdir(parents=True, exist_ok=True)
+        _remove_orphans(target)
         final = target / f"{key}.npz"
         tmp = target / f".{key}.tmp-{os.getpid()}.npz"
         try:
@@ -80,3 +83,18 @@ def save(kind: str, key: str, arrays: Mapping[str, np.ndarray], about: Mapping[s
             os.replace(tmp, final)
         finally:
             tmp.unlink(missing_ok=True)
+
+
+def _remove_orphans(folder: Path) -> None:
+    """Delete temporary entries whose writer is gone (a process killed while saving)."""
+    for p in folder.glob(".*.tmp-*.npz"):
+        pid = p.name.rsplit(".tmp-", 1)[-1].removesuffix(".npz")
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            with contextlib.suppress(OSError):
+                p.unlink()
+        except OSError:  # alive, another user's: leave it
+            pass

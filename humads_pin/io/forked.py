@@ -1,15 +1,21 @@
 """Short work split over forked child processes: figures, and the runs of a short sweep.
 
-Drawing a figure with Matplotlib is pure Python and text layout, ~0.1 s each; a sweep draws
-dozens. Forking shares everything already imported and built, so on a 2-core machine two
-processes draw them in about half the time, with no start-up to pay. Each child writes its own
-files (atomically, ``hdf5.atomic_path``), dies with its parent, and reports only an exit code;
-whatever a child did not finish the parent does itself, so no result is lost to a failed child.
+Forking shares everything already imported and built (Matplotlib, the compiled core, a run's
+models), so there is no start-up to pay, unlike a spawned pool or a Dask cluster:
+
+- ``run_split``: side-effect work (drawing figures: pure Python and text layout, ~0.1 s each,
+  dozens per sweep) shared out over the cores; each child writes its own files atomically
+  (``hdf5.atomic_path``), and whatever a failed child did not finish the parent does itself.
+- ``fork_each``: a child per task (the runs of a short sweep), results back through a pipe, so
+  a task that kills its process costs no other task.
+
+Children die with their parent (``die_with_parent``) and never outlive the call.
 """
 
 from __future__ import annotations
 
 import contextlib
+import faulthandler
 import os
 import signal
 import struct
@@ -17,15 +23,56 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from typing import TypeVar
 
 T = TypeVar("T")
+R = TypeVar("R")
 
 
 #: Items a pipe can hold for ``run_split`` (4 bytes each in a 64 KiB pipe buffer); more run
 #: serially (the write of the indices would otherwise block before any process reads).
 _MAX_SHARED_ITEMS = 16_384
+
+
+def flush_std() -> None:
+    """Flush stdout and stderr if they exist and are open (a closed stdout is None)."""
+    for stream in (sys.stdout, sys.stderr):
+        if stream is not None:
+            with contextlib.suppress(OSError, ValueError):
+                stream.flush()
+
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def stop_signals_held() -> Iterator[None]:
+    """Hold Ctrl-C and SIGTERM within the block (they arrive when it ends): for code that
+    forks through a library (a fork-context process pool starts its workers on submit), where
+    an interrupt raised inside the fork's callbacks would be ignored by Python and lost."""
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+
+
+def _fork(child_handler: signal.Handlers) -> int:
+    """``os.fork`` with Ctrl-C and SIGTERM held until each side is ready: in the parent, a
+    handler that raised inside the fork's own callbacks (logging releases its lock there) would
+    be ignored by Python and the interrupt lost; the child gets ``child_handler`` for both
+    before they can arrive."""
+    flush_std()  # or the child would print the parent's buffered output again
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    pid = -1
+    try:
+        pid = os.fork()
+        if pid == 0:
+            for sig in _STOP_SIGNALS:
+                signal.signal(sig, child_handler)
+        return pid
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def die_with_parent(parent_pid: int) -> None:
@@ -57,50 +104,99 @@ def can_fork() -> bool:
     return sys.platform.startswith("linux") and threading.active_count() == 1
 
 
-def _init_pool_child(parent_pid: int) -> None:
-    """A forked pool worker: dies with its parent; Ctrl-C and SIGTERM are the parent's (it
-    saves the finished results and ends the pool)."""
-    die_with_parent(parent_pid)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+def _died(status: int) -> str:
+    code = os.waitstatus_to_exitcode(status)
+    if code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = f"signal {-code}"
+        return f"its process died of {name}"
+    return f"its process exited with code {code} before returning a result"
 
 
-@contextlib.contextmanager
-def fork_pool(processes: int) -> Iterator[ProcessPoolExecutor]:
-    """A process pool of ``processes`` forked workers (check ``can_fork`` first): they inherit
-    what this process imported and built, die with it, and leave signals to it. However the
-    block ends (an interrupt, an exception), no worker outlives it."""
-    import multiprocessing as mp
+def fork_each(
+    tasks: Sequence[T],
+    fn: Callable[[T], R],
+    processes: int,
+    on_done: Callable[[T, R | None, str], None],
+    more: Callable[[], bool] = lambda: True,
+) -> list[T]:
+    """Run ``fn(task)`` for each task in a forked child of its own, at most ``processes`` at a
+    time, and call ``on_done(task, result, "")`` here as each one returns (check ``can_fork``
+    first).
 
-    pool = ProcessPoolExecutor(
-        max_workers=processes,
-        mp_context=mp.get_context("fork"),
-        initializer=_init_pool_child,
-        initargs=(os.getpid(),),
-    )
+    A child per task isolates the tasks: one whose process dies (a plug-in that segfaults or
+    calls ``os._exit``) comes back as ``on_done(task, None, reason)`` and costs no other task.
+    An exception ``fn`` raises comes back the same way, as one line. The children inherit what
+    this process built (models, compiled code), die with it and leave Ctrl-C and SIGTERM to
+    it. ``more()`` is asked before each new child: once it says no, no task starts; the tasks
+    never started are returned. However the call ends, no child outlives it.
+    """
+    import pickle
+    import selectors
+
+    parent = os.getpid()
+    pending = list(tasks)
+    running: dict[int, tuple[int, T, bytearray]] = {}  # read fd -> (pid, task, bytes so far)
+    sel = selectors.DefaultSelector()
     try:
-        yield pool
-        pool.shutdown()
-    except BaseException:
-        procs = list((getattr(pool, "_processes", None) or {}).values())
-        manager = getattr(pool, "_executor_manager_thread", None)  # shutdown forgets it
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            with contextlib.suppress(OSError, ValueError):
-                proc.kill()
-        deadline = time.monotonic() + 5.0
-        for proc in procs:
-            with contextlib.suppress(OSError, ValueError, AssertionError):
-                proc.join(timeout=5)
-                # join returns once the child's pipe closes, which a dying process does a
-                # moment before it can be reaped: poll until it is.
-                while proc.is_alive() and time.monotonic() < deadline:
-                    time.sleep(0.005)
-        # The pool's manager thread ends once it sees its workers gone; wait for it (bounded),
-        # or it would stop this process from forking again (``can_fork``) for a while.
-        if manager is not None:
-            manager.join(timeout=max(0.0, deadline - time.monotonic()))
-        raise
+        while pending or running:
+            while pending and len(running) < max(1, processes) and more():
+                task = pending.pop(0)
+                r, w = os.pipe()
+                pid = _fork(signal.SIG_IGN)
+                if pid == 0:  # the child: one task, its result down the pipe, out
+                    code = 1
+                    try:
+                        os.close(r)
+                        # A crash is reported in one line by the parent, not as a C traceback.
+                        faulthandler.disable()
+                        die_with_parent(parent)
+                        try:
+                            payload = pickle.dumps(("ok", fn(task)), pickle.HIGHEST_PROTOCOL)
+                        except Exception as exc:
+                            line = " ".join(str(exc).split())
+                            payload = pickle.dumps(("error", f"{type(exc).__name__}: {line}"))
+                        with os.fdopen(w, "wb") as out:
+                            out.write(payload)
+                        code = 0
+                    finally:
+                        os._exit(code)
+                os.close(w)
+                running[r] = (pid, task, bytearray())
+                sel.register(r, selectors.EVENT_READ)
+            if not running:
+                break
+            for key, _ in sel.select():
+                fd = int(key.fd)
+                chunk = os.read(fd, 1 << 20)
+                if chunk:
+                    running[fd][2].extend(chunk)
+                    continue
+                sel.unregister(fd)
+                os.close(fd)
+                pid, task, data = running.pop(fd)
+                _, status = os.waitpid(pid, 0)
+                try:
+                    kind, value = pickle.loads(bytes(data))
+                except Exception:  # nothing, or a result cut short: the process died
+                    on_done(task, None, _died(status))
+                    continue
+                if kind == "ok":
+                    on_done(task, value, "")
+                else:
+                    on_done(task, None, str(value))
+        return pending
+    finally:
+        for fd, (pid, _, _) in running.items():  # interrupted: no child outlives the call
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+            with contextlib.suppress(OSError):
+                os.waitpid(pid, 0)
+            with contextlib.suppress(OSError):
+                os.close(fd)
+        sel.close()
 
 
 def default_processes(n_items: int, min_per_process: int = 4) -> int:
@@ -150,15 +246,10 @@ def run_split(
     failed = False
     try:
         for _ in range(n - 1):
-            # Flush first, or the child would print the parent's buffered output again.
-            sys.stdout.flush()
-            sys.stderr.flush()
-            pid = os.fork()
+            pid = _fork(signal.SIG_DFL)
             if pid == 0:  # the child: its share, then out without the parent's cleanup
                 code = 1
                 try:
-                    signal.signal(signal.SIGINT, signal.SIG_DFL)
-                    signal.signal(signal.SIGTERM, signal.SIG_DFL)
                     die_with_parent(parent)
                     os.close(done_r)
 

@@ -13,7 +13,7 @@ from pathlib import Path
 from humads_pin.ads.protocol import make_assist
 from humads_pin.driver.controller import DRIVER_MODES, DriverGains, driver_mode
 from humads_pin.errors import InputError
-from humads_pin.io.forked import die_with_parent
+from humads_pin.io.forked import die_with_parent, stop_signals_held
 from humads_pin.study.closed_loop import Models, simulate
 from humads_pin.study.conditions import CONDITIONS
 from humads_pin.study.conditions import condition as lookup_condition
@@ -220,7 +220,8 @@ def run_study(
         initargs=(scenario, os.getpid()),
     )
     try:
-        futures = {pool.submit(run_one, scenario, c, m): (c, m) for c, m in pairs}
+        with stop_signals_held():  # the fork-context pool forks its workers on submit
+            futures = {pool.submit(run_one, scenario, c, m): (c, m) for c, m in pairs}
         for fut in as_completed(futures):
             r = fut.result()
             by_pair[futures[fut]] = r

@@ -356,9 +356,6 @@ DASK_START_S = 4.0
 #: first finish sooner than this process alone. Above it Dask's start-up is small against the
 #: work, and its nanny replaces a worker that dies (a forked pool cannot).
 LOCAL_WORK_S = 2.0 * DASK_START_S
-#: Projected work below which the runs left stay in this one process: forking a pool and
-#: feeding it costs about 0.1 s (a 22 s compiled run takes 0.05 s).
-POOL_MIN_S = 0.5
 
 
 def _run_here(
@@ -367,59 +364,65 @@ def _run_here(
     """Run on this machine without Dask while the runs left are projected to take at most
     ``budget_s`` in one process; the rest is for Dask.
 
-    The first run goes in this process: it builds the models and times a run. The projection
-    is then the median simulation time of the runs done times the runs left, plus the first
-    run's set-up (model building) times the models the runs left still need. The rest run in
-    a pool of forked processes (one per core), which inherit the models and the compiled code,
-    unless they are projected to take under ``POOL_MIN_S``. Each result is written as it
-    comes, as on the Dask path. Returns the number failed and the runs left for Dask.
+    Each run goes to a forked child of its own, one per core at a time (``io.forked.
+    fork_each``): a plug-in that crashes its process fails its own run only, with one line
+    saying how the process died. The models of the first run are built here first, so the
+    children inherit them with the compiled code. After each result the projection is the
+    median simulation time of the runs done times the runs not started, plus that set-up
+    time times the models they still need; once it exceeds ``budget_s`` no run starts here.
+    Each result is written as it comes, as on the Dask path. Returns the number failed and the
+    runs left for Dask (all of them when this process cannot fork).
     """
-    from concurrent.futures import as_completed
-
-    from humads_pin.io.forked import can_fork, fork_pool
+    from humads_pin.io.forked import can_fork, fork_each
     from humads_pin.study.closed_loop import Models
 
-    keys = [Models.cache_key(r.scenario) if r.scenario is not None else "" for r in runs]
+    if not runs or not can_fork():
+        return 0, list(runs)
+    keys = {r.run_id: Models.cache_key(r.scenario) for r in runs if r.scenario is not None}
+    t0 = time.perf_counter()
+    first = runs[0].scenario
+    if first is not None:
+        with contextlib.suppress(Exception):  # a model that cannot be built: the run says why
+            _models_for(first)
+    setup_s = time.perf_counter() - t0
     walls: list[float] = []
-    setup_s = 0.0
     failed = 0
+    n = min(os.cpu_count() or 1, len(runs))
+    n_started = 0
 
-    def record(r: RunSpec, res: dict[str, Any]) -> None:
+    starts: dict[str, float] = {}
+
+    def done(r: RunSpec, res: dict[str, Any] | None, error: str) -> None:
         nonlocal failed
+        if res is None:  # its process died: the time it had counts
+            res = {
+                "status": "failed",
+                "error": f"{error} (run {r.condition} {r.mode})",
+                "wall_time_s": time.perf_counter() - starts[r.run_id],
+            }
         write_part(out, r, res)
         walls.append(float(res.get("wall_time_s", math.inf)))
         failed += res["status"] != "ok"
         bar.update(res["status"] == "ok", f"{r.condition} {r.mode} {r.run_id[:12]}")
 
-    def projected(i: int) -> float:
-        if not walls:
-            return 0.0
-        new_models = len(set(keys[i:]) - set(_MODELS))
-        return sorted(walls)[len(walls) // 2] * (len(runs) - i) + setup_s * new_models
+    def more() -> bool:  # asked by fork_each right before it starts the next run
+        nonlocal n_started
+        if walls:
+            left = runs[n_started:]
+            new_models = len({keys.get(r.run_id, "") for r in left} - set(_MODELS))
+            go = sorted(walls)[len(walls) // 2] * len(left) + setup_s * new_models <= budget_s
+        else:  # nothing timed yet: one run per core
+            go = n_started < n
+        if go:
+            starts[runs[n_started].run_id] = time.perf_counter()
+            n_started += 1
+        return go
 
-    for i, r in enumerate(runs):
-        if projected(i) > budget_s:
-            return failed, list(runs[i:])
-        n = min(os.cpu_count() or 1, len(runs) - i)
-        if walls and n > 1 and projected(i) > POOL_MIN_S and can_fork():
-            with fork_pool(n) as pool:
-                futures = {
-                    pool.submit(run_one, q.scenario, q.condition, q.mode, save_signals): q
-                    for q in runs[i:]
-                }
-                for fut in as_completed(futures):
-                    try:
-                        res = fut.result()
-                    except Exception as exc:  # the worker died (BrokenProcessPool)
-                        res = {"status": "failed", "error": _one_line(exc)}
-                    record(futures[fut], res)
-            return failed, []
-        fresh = keys[i] not in _MODELS
-        t0 = time.perf_counter()
-        record(r, run_one(r.scenario, r.condition, r.mode, save_signals))
-        if fresh:  # what this run spent besides simulating: building its models, mostly
-            setup_s = max(setup_s, time.perf_counter() - t0 - walls[-1])
-    return failed, []
+    def one(r: RunSpec) -> dict[str, Any]:
+        return run_one(r.scenario, r.condition, r.mode, save_signals)
+
+    rest = fork_each(runs, one, n, done, more)
+    return failed, rest
 
 
 def _run_locked(
@@ -476,12 +479,9 @@ def _run_locked(
     # The cluster is down before the plots: they need none of it.
     if finished and plots:
         # Nothing new since the last call (a resume that ran nothing): the plots on disk
-        # already show these records; redrawing dozens of figures is most of the time.
-        existing = sorted((out / PLOTS_DIR).glob("*.png"))
-        if bar.done == 0 and existing:
-            files += existing
-        else:
-            files += write_plots(out, spec, runs, records)
+        # already show these records, and only those missing (an interrupted drawing) are
+        # drawn; redrawing dozens of figures is most of the time.
+        files += write_plots(out, spec, runs, records, missing_only=bar.done == 0)
     not_ok = sum(not (records.get(r.run_id) and records[r.run_id].ok) for r in runs)
     return SweepOutcome(
         out, len(runs), skipped, bar.done, failed, not_ok, time.perf_counter() - t0, tuple(files)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import textwrap
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -228,22 +229,35 @@ def write_csv(
 _MARKERS = {"tense": "o", "relaxed": "s", "hands_off": "^"}
 
 #: Unit suffixes of parameter and metric keys (longest first) and how an axis shows them.
-_UNITS = (
-    ("_nms_per_rad", "N m s/rad"),
-    ("_nm_per_rad", "N m/rad"),
-    ("_n_per_m", "N/m"),
-    ("_ns_per_m", "N s/m"),
-    ("_rad_per_m", "rad/m"),
-    ("_kgm2", "kg m^2"),
-    ("_nms", "N m s"),
-    ("_mps", "m/s"),
-    ("_rad", "rad"),
-    ("_kg", "kg"),
-    ("_nm", "N m"),
-    ("_hz", "Hz"),
-    ("_m", "m"),
-    ("_n", "N"),
-    ("_s", "s"),
+_UNITS = tuple(
+    sorted(
+        (
+            ("_nms_per_rad", "N m s/rad"),
+            ("_kg_per_m3", "kg/m^3"),
+            ("_pct_per_m", "%/m"),
+            ("_per_s2", "1/s^2"),
+            ("_per_s", "1/s"),
+            ("_per_m", "1/m"),
+            ("_mps2", "m/s^2"),
+            ("_pct", "%"),
+            ("_deg", "deg"),
+            ("_nm_per_rad", "N m/rad"),
+            ("_n_per_m", "N/m"),
+            ("_ns_per_m", "N s/m"),
+            ("_rad_per_m", "rad/m"),
+            ("_kgm2", "kg m^2"),
+            ("_nms", "N m s"),
+            ("_mps", "m/s"),
+            ("_rad", "rad"),
+            ("_kg", "kg"),
+            ("_nm", "N m"),
+            ("_hz", "Hz"),
+            ("_m", "m"),
+            ("_n", "N"),
+            ("_s", "s"),
+        ),
+        key=lambda unit: -len(unit[0]),
+    )
 )
 
 
@@ -294,13 +308,15 @@ def write_plots(
     runs: Sequence[RunSpec],
     records: Mapping[str, RunRecord],
     processes: int | None = None,
+    missing_only: bool = False,
 ) -> list[Path]:
     """One PNG per numeric metric that varies, one panel per varied parameter.
 
     Colour is the condition, the marker the driver mode, and the shade of a line the values
     of the other grid parameters it holds fixed (lighter: smaller; each panel has a key). Runs
     of sampled axes are drawn as points. Metrics with one value in every run are left out
-    (``plotted_metrics``). The figures are drawn by ``processes`` forked processes (default: one
+    (``plotted_metrics``); ``missing_only`` draws only those not on disk. The figures are
+    drawn by ``processes`` forked processes (default: one
     per core, ``io.forked``), each building its figure once and changing only data and labels
     from metric to metric: every panel has the same lines, and building a figure costs as much
     as drawing it.
@@ -311,9 +327,12 @@ def write_plots(
         return []
     ok = [(r, records[r.run_id]) for r in runs if r.run_id in records and records[r.run_id].ok]
     keys, _constant = plotted_metrics([rec for _, rec in ok])
-    if not keys:
-        return []
     folder = out / PLOTS_DIR
+    paths = [folder / f"{key}.png" for key in keys]
+    if missing_only:  # the records did not change: keep the plots already drawn from them
+        keys = [k for k, p in zip(keys, paths, strict=True) if not p.is_file()]
+    if not keys:
+        return paths
     folder.mkdir(exist_ok=True)
     import matplotlib
 
@@ -325,7 +344,7 @@ def write_plots(
             p.unlink(missing_ok=True)
 
     run_split(keys, lambda chunk: _draw_plots(folder, spec, ok, chunk), processes, leftovers)
-    return [folder / f"{key}.png" for key in keys]
+    return paths
 
 
 def _draw_plots(
@@ -352,10 +371,17 @@ def _draw_plots(
     grid_axes = [a for a in spec.axes if not a.sampled]
     n = len(spec.axes)
     has_key = len(grid_axes) > 1 or (len(grid_axes) == 1 and n > 1)
-    fig, axes = plt.subplots(1, n, figsize=((5.8 if has_key else 4.6) * n, 3.6), squeeze=False)
+    # Sizes in inches: the title, then the legend of conditions and modes in rows of its own
+    # (as many columns as fit), the panels (2.4 in high), the x labels.
+    pairs = list(dict.fromkeys((r.condition, r.mode) for r, _ in ok))
+    width = (5.8 if has_key else 4.6) * n
+    ncols = max(1, min(len(pairs), int(width // 1.6)))
+    rows = math.ceil(len(pairs) / ncols)
+    title_in, row_in, panels_in, bottom_in = 0.35, 0.2, 2.4, 0.55
+    height = title_in + rows * row_in + 0.2 + panels_in + bottom_in
+    fig, axes = plt.subplots(1, n, figsize=(width, height), squeeze=False)
     # Per panel: (axes, [(line, records in x order)]).
     panels: list[tuple[Any, list[tuple[Any, list[RunRecord]]]]] = []
-    modes: dict[tuple[str, str], None] = {}
     for ax, axis in zip(axes[0], spec.axes, strict=True):
         others = [a.name for a in grid_axes if a is not axis]
         groups: dict[tuple, list[tuple[float, RunRecord]]] = {}
@@ -380,7 +406,6 @@ def _draw_plots(
                 color=_shade(COLOURS.get(g[0], "k"), level),
             )
             lines.append((ln, [p[1] for p in pts]))
-            modes[(g[0], g[1])] = None
         if axis.scale == "log":
             ax.set_xscale("log")
         ax.set_xlabel(pretty_label(axis.name))
@@ -396,7 +421,7 @@ def _draw_plots(
                 ],
                 [", ".join(f"{x:g}" for x in f) for f in shown],
                 title="shade: "
-                + "\n".join(pretty_label(o) for o in others)
+                + "\n".join(textwrap.fill(pretty_label(o), 22) for o in others)
                 + ("" if len(shown) == len(levels) else f"\n({len(shown)} of {len(levels)})"),
                 title_fontsize=6,
                 fontsize=6,
@@ -405,27 +430,28 @@ def _draw_plots(
                 frameon=False,
             )
         panels.append((ax, lines))
+    # Margins in inches (a key of shades needs ~1.3 in right of its panel), as fractions.
+    left_in, right_in, gap_in = 0.65, (1.35 if has_key else 0.45), (2.0 if has_key else 0.75)
     fig.legend(
         [
             Line2D([], [], color=COLOURS.get(c, "k"), marker=_MARKERS.get(m, "o"), ms=4)
-            for c, m in modes
+            for c, m in pairs
         ],
-        [f"{CONDITIONS[c].label} {m}" for c, m in modes],
+        [f"{CONDITIONS[c].label} {m}" for c, m in pairs],
         fontsize=7,
-        loc="upper right",
-        ncols=min(len(modes), 4),
+        loc="upper left",
+        bbox_to_anchor=(0.05 / width, 1.0 - title_in / height),
+        ncols=ncols,
         frameon=False,
+        borderaxespad=0.0,
     )
-    title = fig.suptitle("", fontsize=10, x=0.01, ha="left")
-    # Margins in inches (a key of shades needs ~1.3 in right of its panel), as fractions.
-    width = fig.get_figwidth()
-    left_in, right_in, gap_in = 0.65, (1.35 if has_key else 0.2), (2.0 if has_key else 0.75)
+    title = fig.suptitle("", fontsize=10, x=0.1 / width, y=1.0 - 0.08 / height, ha="left", va="top")
     panel_in = (width - left_in - right_in - (n - 1) * gap_in) / n
     fig.subplots_adjust(
         left=left_in / width,
         right=1.0 - right_in / width,
-        bottom=0.16,
-        top=0.8,
+        bottom=bottom_in / height,
+        top=1.0 - (title_in + rows * row_in + 0.2) / height,
         wspace=gap_in / panel_in,
     )
     # Only the lines, the y axes (ticks, grid, label) and the title change from metric to
