@@ -83,6 +83,23 @@ def test_sigkill_leaves_no_worker(tmp_path):
     _assert_gone(workers)
 
 
+def test_killed_short_sweep_leaves_no_child(tmp_path):
+    """SIGKILL to a sweep running on this machine: its forked children die with it."""
+    (tmp_path / "slow.toml").write_text(SLOW)
+    (tmp_path / "spec.toml").write_text(
+        'scenario = "slow.toml"\nconditions = ["no_conflict"]\nmodes = ["relaxed"]\n'
+        '[parameters]\n"ads.gain_nm_per_rad" = {start = 20.0, stop = 120.0, num = 4}\n'
+    )
+    proc = _start(["humads_pin.sweep", "spec.toml", "--out", "out"], tmp_path)
+    deadline = time.monotonic() + 60
+    while not (spawned := _descendants(proc.pid)):
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.01)
+    proc.kill()
+    proc.communicate(timeout=30)
+    _assert_gone(spawned, timeout_s=10.0)
+
+
 def test_killed_sweep_leaves_no_process(tmp_path):
     """SIGKILL to a sweep on its local Dask cluster: nannies and workers go too."""
     (tmp_path / "slow.toml").write_text(SLOW)
@@ -90,7 +107,7 @@ def test_killed_sweep_leaves_no_process(tmp_path):
         'scenario = "slow.toml"\nconditions = ["no_conflict"]\nmodes = ["relaxed"]\n'
         '[parameters]\n"ads.gain_nm_per_rad" = {start = 20.0, stop = 120.0, num = 8}\n'
     )
-    proc = _start(["humads_pin.sweep", "spec.toml", "--workers", "2", "--out", "out"], tmp_path)
+    proc = _start(["humads_pin.sweep", "spec.toml", "--workers", "1", "--out", "out"], tmp_path)
     _wait_line(proc, "sweep [")
     spawned = _descendants(proc.pid)
     assert spawned

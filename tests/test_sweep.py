@@ -218,7 +218,7 @@ def test_ctrl_c_keeps_completed_runs_then_resume_completes(tmp_path, scheduler):
     )
     out = tmp_path / "out"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "humads_pin.sweep", str(p), "--out", str(out), "--workers", "2"],
+        [sys.executable, "-m", "humads_pin.sweep", str(p), "--out", str(out), "--workers", "1"],
         cwd=ROOT,
         env={**os.environ, "PYTHONPATH": str(ROOT)},
         stdout=subprocess.PIPE,
