@@ -354,7 +354,7 @@ DASK_START_S = 4.0
 #: Projected work (in one process) below which a sweep without --workers/--scheduler runs on
 #: this machine without Dask: twice Dask's start-up, the point where two Dask workers would
 #: first finish sooner than this process alone. Above it Dask's start-up is small against the
-#: work, and its nanny replaces a worker that dies (a forked pool cannot).
+#: work, its nanny replaces a worker that dies, and the work can go to another machine.
 LOCAL_WORK_S = 2.0 * DASK_START_S
 
 
