@@ -247,6 +247,58 @@ def test_track_dimensions():
         assert np.allclose(y, g.centre_y_m, atol=1e-6) and np.allclose(psi, 0.0, atol=1e-6)
 
 
+_AGREE_PATHS = {
+    "straight": lambda: build_path([Straight(50.0)], speed=10.0, x0_m=1.0, y0_m=-2.0, psi0_rad=0.3),
+    "arc_left": lambda: build_path([Arc(40.0, 1 / 25)], speed=10.0),
+    "arc_right": lambda: build_path([Arc(40.0, -1 / 15)], speed=10.0, psi0_rad=1.0),
+    "clothoid": lambda: build_path([Clothoid(60.0, -0.02, 0.05)], speed=10.0, psi0_rad=-0.4),
+    "mixed": lambda: build_path(
+        [
+            Straight(20.0),
+            Clothoid(15.0, 0.0, 0.04),
+            Arc(30.0, 0.04),
+            Clothoid(15.0, 0.04, -0.02),
+            Arc(10.0, -0.02),
+            Straight(10.0),
+        ],
+        speed=10.0,
+        x0_m=3.0,
+        psi0_rad=0.2,
+    ),
+    "spline": lambda: path_from_points(
+        np.linspace(0.0, 60.0, 25), 5.0 * np.sin(np.linspace(0.0, 60.0, 25) / 10.0), speed=10.0
+    ),
+    "iso3888": lambda: TRACK.centreline,
+}
+
+
+@pytest.mark.parametrize("name", sorted(_AGREE_PATHS))
+def test_scalar_frenet_agrees_with_the_array_path(name):
+    # The scalar fast path (Python floats) must reproduce the array path (the reference) to
+    # 1e-9 m near and far from the path and beyond both ends, with and without a guess.
+    path = _AGREE_PATHS[name]()
+    rng = np.random.default_rng(sorted(_AGREE_PATHS).index(name))
+    n = 150
+    length = path.length_m
+    s = rng.uniform(-0.3 * length, 1.3 * length, n)
+    d = np.concatenate([rng.uniform(-1.0, 1.0, n // 2), rng.uniform(-8.0, 8.0, n - n // 2)])
+    x, y = path.point(s, d)
+    guesses = (None, s + rng.normal(0.0, 1.0, n), s + rng.uniform(-30.0, 30.0, n))
+    worst = 0.0
+    for g in guesses:
+        sa, da = path.frenet(x, y, g)
+        for k in range(n):
+            gk = None if g is None else float(g[k])
+            s1, d1 = path.frenet(float(x[k]), float(y[k]), gk)
+            assert type(s1) is float and type(d1) is float
+            worst = max(worst, abs(s1 - sa[k]), abs(d1 - da[k]))
+    assert worst < 1e-9
+    # NumPy scalars take the same fast path.
+    assert path.frenet(np.float64(x[0]), np.float64(y[0]), np.float64(s[0])) == path.frenet(
+        float(x[0]), float(y[0]), float(s[0])
+    )
+
+
 def test_narrow_car_on_gate_centres_passes_with_closed_form_margins():
     car = Footprint(length_m=1.0, width_m=1.0, cg_to_front_m=0.5)
     xs, ys = [], []

@@ -25,6 +25,7 @@ point to the path, ``d`` the signed offset along the left normal (left positive)
 from __future__ import annotations
 
 import math
+from bisect import bisect_left, bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
@@ -47,6 +48,7 @@ DEFAULT_LANE_WIDTH_M = 3.5
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(12)
 _GL_X = 0.5 * (_GL_X + 1.0)  # nodes on [0, 1]
 _GL_W = 0.5 * _GL_W
+_GL_XW = tuple(zip(_GL_X.tolist(), _GL_W.tolist(), strict=True))  # for the scalar fast path
 _CLOTHOID_MAX_PIECE_M = 2.0
 _CLOTHOID_MAX_PIECE_RAD = 0.1
 
@@ -59,6 +61,8 @@ _NEWTON_MAX_ITER = 20
 _NEWTON_TOL_M = 1e-12
 #: Half-width [m] of the arc-length window searched around a guess ``s_guess``.
 DEFAULT_SEARCH_WINDOW_M = 10.0
+# Inputs that take the scalar fast path of Path.frenet (0-d arrays use the array path).
+_SCALAR_TYPES = (float, int, np.floating, np.integer)
 
 
 # --------------------------------------------------------------------------------------------
@@ -241,12 +245,22 @@ class Path:
         sx, sy, _, _ = self._eval_inside(self._sample_s)
         self._sample_xy = np.column_stack([sx, sy])
         self._tree = cKDTree(self._sample_xy)
+        # Scalar fast path: a list for bisect, contiguous columns for the windowed argmin.
+        self._sample_s_list: list[float] = self._sample_s.tolist()
+        self._sample_x = np.ascontiguousarray(sx, dtype=float)
+        self._sample_y = np.ascontiguousarray(sy, dtype=float)
 
     # -- to implement --------------------------------------------------------------------------
     def _eval_inside(
         self, s: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError
+
+    def _eval_inside1(self, s: float) -> tuple[float, float, float, float]:
+        """Scalar :meth:`_eval_inside` at one ``0 <= s <= length`` [m]; subclasses override it
+        with pure-Python forms (this default goes through the array one)."""
+        x, y, psi, kappa = self._eval_inside(np.array([s]))
+        return float(x[0]), float(y[0]), float(psi[0]), float(kappa[0])
 
     # -- evaluation ----------------------------------------------------------------------------
     @property
@@ -268,6 +282,17 @@ class Path:
             x = x + beyond * np.cos(psi)
             y = y + beyond * np.sin(psi)
             kappa = np.where(beyond != 0.0, 0.0, kappa)
+        return x, y, psi, kappa
+
+    def _eval1(self, s: float) -> tuple[float, float, float, float]:
+        """Scalar :meth:`_eval`: (x [m], y [m], psi [rad], kappa [1/m]) at any s [m]."""
+        sc = min(max(s, 0.0), self._length)
+        x, y, psi, kappa = self._eval_inside1(sc)
+        beyond = s - sc
+        if beyond != 0.0:
+            x = x + beyond * math.cos(psi)
+            y = y + beyond * math.sin(psi)
+            kappa = 0.0
         return x, y, psi, kappa
 
     @staticmethod
@@ -344,7 +369,8 @@ class Path:
         ``(p - r(s)) . t(s) = 0`` with derivative ``-(1 - kappa d)``; steps are limited to the
         sample spacing so it stays on the local minimum. Straight pieces end with the exact
         linear projection, arcs with the exact polar one. Points beyond the ends project onto
-        the straight continuation (s < 0 or s > length).
+        the straight continuation (s < 0 or s > length). Python/NumPy scalar input (finite) takes
+        a pure-Python fast path, :meth:`_frenet1`, the same algorithm (equal to ~1e-14 m).
 
         Args:
             x_m: x coordinate(s) [m].
@@ -355,6 +381,16 @@ class Path:
         Returns:
             (s, d) as floats for scalar input, else arrays of the broadcast shape.
         """
+        if (
+            isinstance(x_m, _SCALAR_TYPES)
+            and isinstance(y_m, _SCALAR_TYPES)
+            and (s_guess_m is None or isinstance(s_guess_m, _SCALAR_TYPES))
+        ):
+            fx, fy = float(x_m), float(y_m)
+            g = None if s_guess_m is None else float(s_guess_m)
+            # Non-finite input keeps the array path's behaviour (NaN propagation).
+            if math.isfinite(fx) and math.isfinite(fy) and (g is None or math.isfinite(g)):
+                return self._frenet1(fx, fy, g, float(window_m))
         scalar = (
             np.ndim(x_m) == 0
             and np.ndim(y_m) == 0
@@ -391,6 +427,60 @@ class Path:
         xr, yr, psi, _ = self._eval(s)
         ex, ey = px - xr, py - yr
         return s, ey * np.cos(psi) - ex * np.sin(psi)
+
+    def _frenet1(
+        self, px: float, py: float, guess: float | None, window: float
+    ) -> tuple[float, float]:
+        """Scalar :meth:`frenet`: the array path's algorithm step for step in ``math``.
+
+        One reasoning update projects a single point twice, where NumPy's per-call overhead
+        dominated; this keeps the same coarse search, Newton steps and exact refinement, so it
+        agrees with the array path to rounding.
+
+        Args:
+            px: x [m], finite.
+            py: y [m], finite.
+            guess: Guess of s [m], finite, or None for the nearest sample over the whole path.
+            window: Half-width [m] of the search window around the guess.
+
+        Returns:
+            (s [m], d [m]).
+        """
+        ss = self._sample_s_list
+        if guess is None:
+            _, idx = self._tree.query((px, py))
+            s = ss[int(idx)]
+        else:
+            lo = bisect_left(ss, guess - window)
+            hi = bisect_right(ss, guess + window)
+            if hi <= lo:  # the window lies beyond an end: start from the guess itself
+                s = guess
+            else:
+                # NumPy on the window slice: faster than a Python loop over its ~80 samples.
+                q = (self._sample_x[lo:hi] - px) ** 2 + (self._sample_y[lo:hi] - py) ** 2
+                s = ss[lo + int(np.argmin(q))]
+        step_max = 2.0 * self._sample_spacing
+        length = self._length
+        cos, sin = math.cos, math.sin
+        for _ in range(_NEWTON_MAX_ITER):
+            xr, yr, psi, kappa = self._eval1(s)
+            ex, ey = px - xr, py - yr
+            c, sn = cos(psi), sin(psi)
+            along = ex * c + ey * sn
+            d = ey * c - ex * sn
+            ds = along / max(1.0 - kappa * d, 0.1)
+            # Beyond an end the continuation is straight: a full outward step is exact.
+            if not ((s >= length and ds > 0.0) or (s <= 0.0 and ds < 0.0)):
+                ds = min(max(ds, -step_max), step_max)
+            s = s + ds
+            if abs(ds) < _NEWTON_TOL_M:
+                break
+        return self._refine1(s, px, py)
+
+    def _refine1(self, s: float, px: float, py: float) -> tuple[float, float]:
+        """Scalar :meth:`_refine`: final (s [m], d [m]) from the Newton s [m]."""
+        xr, yr, psi, _ = self._eval1(s)
+        return s, (py - yr) * math.cos(psi) - (px - xr) * math.sin(psi)
 
 
 # --------------------------------------------------------------------------------------------
@@ -475,7 +565,62 @@ class SegmentPath(Path):
         if speed is None:
             raise InputError("speed is invalid: give a SpeedProfile or a constant speed [m/s]")
         profile = speed if isinstance(speed, SpeedProfile) else SpeedProfile.constant(speed)
+        # Scalar fast path: per-segment constants as Python floats (same values as the arrays),
+        # set before the base class samples the path.
+        self._s0_list: list[float] = self._s0.tolist()
+        nmax = np.round(np.diff(np.append(self._s0, s)) / self._kn_h).astype(int)
+        self._seg1 = [
+            (s0, x0, y0, p0, k0, c, math.cos(p0), math.sin(p0), h, int(kn), int(nm))
+            for s0, x0, y0, p0, k0, c, h, kn, nm in zip(
+                self._s0_list,
+                self._x0.tolist(),
+                self._y0.tolist(),
+                self._psi0.tolist(),
+                self._k0.tolist(),
+                self._c.tolist(),
+                self._kn_h.tolist(),
+                self._kn_start.tolist(),
+                nmax.tolist(),
+                strict=True,
+            )
+        ]
+        self._kx_list: list[float] = self._kx.tolist()
+        self._ky_list: list[float] = self._ky.tolist()
         super().__init__(s, profile, self._s0.tolist(), widths)
+
+    def _index1(self, s: float) -> int:
+        return min(max(bisect_right(self._s0_list, s) - 1, 0), len(self._s0_list) - 1)
+
+    def _eval_inside1(self, s: float) -> tuple[float, float, float, float]:
+        s0, x0, y0, psi0, k0, c, _, _, h, kn, nmax = self._seg1[self._index1(s)]
+        u = s - s0
+        psi = psi0 + k0 * u + 0.5 * c * u * u
+        kappa = k0 + c * u
+        if c != 0.0:
+            j = min(max(math.floor(u / h), 0), nmax)
+            ua = j * h
+            dx, dy = _clothoid_piece1(psi0, k0, c, ua, u - ua)
+            return self._kx_list[kn + j] + dx, self._ky_list[kn + j] + dy, psi, kappa
+        # np.sinc's form, so kappa = 0 gives chord = u exactly.
+        z = math.pi * (k0 * u / (2.0 * math.pi))
+        chord = u * (math.sin(z) / z) if z != 0.0 else u
+        ang = psi0 + 0.5 * k0 * u
+        return x0 + chord * math.cos(ang), y0 + chord * math.sin(ang), psi, kappa
+
+    def _refine1(self, s: float, px: float, py: float) -> tuple[float, float]:
+        if 0.0 <= s <= self._length:
+            s0, x0, y0, _, k0, c, cp, sp, _, _, _ = self._seg1[self._index1(s)]
+            if c == 0.0 and k0 == 0.0:  # exact linear projection from the segment start
+                ex, ey = px - x0, py - y0
+                return s0 + (ex * cp + ey * sp), ey * cp - ex * sp
+            if c == 0.0:  # exact polar projection about the centre of curvature
+                xr, yr, psi, _ = self._eval1(s)
+                cx, cy = xr - math.sin(psi) / k0, yr + math.cos(psi) / k0
+                ax, ay = xr - cx, yr - cy
+                bx, by = px - cx, py - cy
+                s = s + math.atan2(ax * by - ay * bx, ax * bx + ay * by) / k0
+                return s, 1.0 / k0 - math.copysign(1.0, k0) * math.hypot(bx, by)
+        return super()._refine1(s, px, py)
 
     def _index(self, s: np.ndarray) -> np.ndarray:
         return np.clip(np.searchsorted(self._s0, s, side="right") - 1, 0, self._s0.size - 1)
@@ -544,6 +689,17 @@ def _clothoid_piece(psi0, k0, c, ua, du):
     if dx.ndim == 0:
         return float(dx), float(dy)
     return dx, dy
+
+
+def _clothoid_piece1(psi0: float, k0: float, c: float, ua: float, du: float):
+    """Scalar :func:`_clothoid_piece`: the same Gauss-Legendre sum in ``math``."""
+    sx = sy = 0.0
+    for xg, wg in _GL_XW:
+        u = ua + du * xg
+        ph = psi0 + k0 * u + 0.5 * c * u * u
+        sx += wg * math.cos(ph)
+        sy += wg * math.sin(ph)
+    return du * sx, du * sy
 
 
 def build_path(
@@ -634,7 +790,37 @@ class SplinePath(Path):
             if v.shape != x.shape:
                 raise InputError("speed is invalid: allowed is one speed per point")
             profile = SpeedProfile(tuple(s.tolist()), tuple(v.tolist()))
+        # Scalar fast path: per-piece coefficients (highest power first) of x, y and their first
+        # two derivatives, from the same PPoly objects the array path evaluates.
+        self._pts_list: list[float] = s.tolist()
+        self._psi_pts_list: list[float] = self._psi_pts.tolist()
+        self._coef1 = list(
+            zip(
+                *(
+                    pp.c.T.tolist()
+                    for pp in (self._sx, self._sy, self._dsx, self._dsy, self._ddsx, self._ddsy)
+                ),
+                strict=True,
+            )
+        )
         super().__init__(float(s[-1]), profile, [0.0], [lane_width_m])
+
+    def _eval_inside1(self, s: float) -> tuple[float, float, float, float]:
+        k = bisect_right(self._pts_list, s) - 1
+        i = min(max(k, 0), len(self._coef1) - 1)
+        t = s - self._pts_list[i]
+        vals = []
+        for coef in self._coef1[i]:  # Horner, as scipy's PPoly to rounding
+            acc = 0.0
+            for a in coef:
+                acc = acc * t + a
+            vals.append(acc)
+        x, y, dx, dy, ddx, ddy = vals
+        psi = math.atan2(dy, dx)
+        ref = self._psi_pts_list[max(k, 0)]
+        psi = psi + 2.0 * math.pi * round((ref - psi) / (2.0 * math.pi))
+        kappa = (dx * ddy - dy * ddx) / math.hypot(dx, dy) ** 3
+        return x, y, psi, kappa
 
     def _eval_inside(self, s: np.ndarray):
         dx, dy = self._dsx(s), self._dsy(s)
