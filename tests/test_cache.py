@@ -89,45 +89,72 @@ def test_a_miss_solves_and_stores_beside_the_others(driver_model, own_cache, mon
     assert len(calls) == 1 and len(list(own_cache.glob("*.npz"))) == 2
 
 
-def fresh_errors(model, table) -> np.ndarray:
-    """The hand-rim distance of every row of ``table`` [m] (what the solver stores)."""
+@pytest.fixture(scope="module")
+def entry(driver_model, tmp_path_factory):
+    """A valid cache entry of the bundled arm: (key, about, arrays)."""
+    folder = tmp_path_factory.mktemp("entry")
+    with pytest.MonkeyPatch.context() as m:
+        m.setenv(cache.ENV, str(folder))
+        PostureTable(ArmWheelPlant(driver_model))
+        key, about = _table_key(ArmWheelPlant(driver_model), PlannerParams())
+        arrays = cache.load("posture", key)
+    assert arrays is not None and set(arrays) == {
+        "grid_rad",
+        "q_table",
+        "hand_errors_m",
+        "elbow_targets_m",
+    }
+    return key, about, arrays
+
+
+def _along_redundancy(model, arrays, step_rad: float) -> np.ndarray:
+    """The table with every row moved ``step_rad`` along the hands' null space: the hands stay
+    on the rim (to second order), only the elbows move."""
     from humads_pin.driver.planner import MarkerIK
 
     plant = ArmWheelPlant(model)
     ik = MarkerIK(plant, PlannerParams())
+    ik.elbow_targets[:] = arrays["elbow_targets_m"]
     q = pin.neutral(plant.model)
-    out = []
-    for row, delta in zip(table.q_table, table.grid_rad, strict=True):
-        q[: plant.n_arm], q[plant.wheel_idx] = row, delta
-        out.append(ik.hand_errors_m(q).max())
-    return np.array(out)
+    out = arrays["q_table"].copy()
+    for i, delta in enumerate(arrays["grid_rad"]):
+        q[: plant.n_arm], q[plant.wheel_idx] = out[i], delta
+        _, jac = ik._residual(q)
+        hands = jac[[0, 1, 2, 6, 7, 8]]
+        out[i] += step_rad * np.linalg.svd(hands)[2][-1]
+    return out
 
 
-@pytest.mark.parametrize("damage", ["truncate", "foreign", "nan", "npy", "moved", "nan_errors"])
-def test_a_damaged_entry_is_solved_again_and_replaced(driver_model, fresh, own_cache, damage):
-    key, about = _table_key(ArmWheelPlant(driver_model), PlannerParams())
-    arrays = {"grid_rad": fresh.grid_rad, "q_table": fresh.q_table}
-    arrays["hand_errors_m"] = fresh_errors(driver_model, fresh)
+@pytest.mark.parametrize(
+    "damage", ["truncate", "foreign", "nan", "npy", "moved", "nan_errors", "redundancy"]
+)
+def test_a_damaged_entry_is_solved_again_and_replaced(
+    driver_model, fresh, entry, own_cache, damage
+):
+    key, about, arrays = entry
+    plant = ArmWheelPlant(driver_model)
+    assert PostureTable._valid(plant, PlannerParams(), fresh.grid_rad, arrays)
     cache.save("posture", key, arrays, about)
-    assert PostureTable._valid(ArmWheelPlant(driver_model), PlannerParams(), fresh.grid_rad, arrays)
-    entry = own_cache / f"{key}.npz"
+    path = own_cache / f"{key}.npz"
+    bad = dict(arrays)
     if damage == "truncate":  # a half-copied file: not a zip any more
-        entry.write_bytes(entry.read_bytes()[:200])
+        path.write_bytes(path.read_bytes()[:200])
     elif damage == "foreign":  # a valid entry of another key, copied under this name
-        np.savez(entry, _key=np.array("0" * 64), **arrays)
-    elif damage == "nan":  # right name and key, but a table that is not a solution
-        np.savez(entry, _key=np.array(key), **{**arrays, "q_table": arrays["q_table"] * np.nan})
+        np.savez(path, _key=np.array("0" * 64), **arrays)
     elif damage == "npy":  # a bare array under the entry's name
-        with entry.open("wb") as fh:
+        with path.open("wb") as fh:
             np.save(fh, fresh.q_table)
-    elif damage == "moved":  # a posture 0.3 rad off with its errors copied: the hands miss
-        np.savez(entry, _key=np.array(key), **{**arrays, "q_table": arrays["q_table"] + 0.3})
-    else:  # the hand errors say nothing (NaN passes a "> tolerance" test)
-        np.savez(
-            entry,
-            _key=np.array(key),
-            **{**arrays, "hand_errors_m": arrays["hand_errors_m"] * np.nan},
-        )
+    else:
+        if damage == "nan":  # right name and key, but a table that is not a solution
+            bad["q_table"] = arrays["q_table"] * np.nan
+        elif damage == "moved":  # postures 0.3 rad off: the hands miss the rim
+            bad["q_table"] = arrays["q_table"] + 0.3
+        elif damage == "nan_errors":  # NaN errors would pass a "> tolerance" test
+            bad["hand_errors_m"] = arrays["hand_errors_m"] * np.nan
+        else:  # the arm's redundancy: hands on the rim, elbows 0.01 rad off the solution
+            bad["q_table"] = _along_redundancy(driver_model, arrays, 0.01)
+        assert not PostureTable._valid(plant, PlannerParams(), fresh.grid_rad, bad)
+        np.savez(path, _key=np.array(key), **bad)
     again = PostureTable(ArmWheelPlant(driver_model))
     assert np.array_equal(again.q_table, fresh.q_table)
     stored = cache.load("posture", key)  # rewritten whole

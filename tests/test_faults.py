@@ -128,11 +128,13 @@ def test_an_interrupt_python_swallowed_still_ends_the_command():
     """A KeyboardInterrupt raised in a callback Python ignores (a finaliser) must still stop
     the command when its block ends (cli.common.sigterm_as_interrupt)."""
     from humads_pin.cli import common
+    from humads_pin.io import stop
 
     # The interpreter drops a KeyboardInterrupt raised inside a weakref callback: suppress it.
     raised = pytest.raises(KeyboardInterrupt)
     with raised, common.sigterm_as_interrupt(), contextlib.suppress(KeyboardInterrupt):
-        common._raise_interrupt(15, None)
+        stop.handler(15, None)
+    assert not stop.REQUESTED.is_set()  # handled: later work in the process is not stopped
 
 
 def test_report_of_a_damaged_study_is_bad_input(tmp_path, monkeypatch):

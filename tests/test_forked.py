@@ -3,6 +3,7 @@ fails, serial beside other threads, and no child outliving an interrupted call."
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import threading
@@ -204,3 +205,45 @@ def test_default_processes():
     assert forked.default_processes(0) == 1
     assert forked.default_processes(3) == 1  # under 4 items per process: one
     assert forked.default_processes(1000) == cores
+
+
+def test_an_interrupt_at_any_moment_leaves_no_child():
+    """Ctrl-C landing anywhere in the fork loop (before, during or right after a fork, or
+    while reaping) leaves no child behind: the parent records each child with the stop
+    signals held."""
+    import random
+    import signal
+
+    import psutil
+
+    from humads_pin.io import stop
+
+    armed = [False]
+
+    def alarm(signum, frame):  # a Ctrl-C at a random moment of the loop
+        if armed[0]:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    rng = random.Random(7)
+    others = {c.pid for c in psutil.Process().children()}  # e.g. a test Dask cluster
+    old_int = signal.signal(signal.SIGINT, stop.handler)  # as the commands install it
+    old_alrm = signal.signal(signal.SIGALRM, alarm)
+    try:
+        for _ in range(15):
+            with contextlib.suppress(KeyboardInterrupt):
+                armed[0] = True
+                signal.setitimer(signal.ITIMER_REAL, rng.uniform(0.001, 0.08))
+                forked.fork_each(
+                    list(range(200)), lambda t: time.sleep(0.002) or t, 2, lambda *a: None
+                )
+            armed[0] = False
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            stop.REQUESTED.clear()  # as a command does when its block ends
+            left = [c for c in psutil.Process().children() if c.pid not in others]
+            assert left == [], [(c.pid, c.status()) for c in left]
+    finally:
+        armed[0] = False
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        stop.REQUESTED.clear()
+        signal.signal(signal.SIGINT, old_int)
+        signal.signal(signal.SIGALRM, old_alrm)

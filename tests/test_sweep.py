@@ -588,3 +588,20 @@ def test_a_closed_stdout_does_not_stop_the_sweep(tmp_path):
     with h5py.File(tmp_path / "out" / "sweep.h5") as f:
         assert f.attrs["n_ok"] == 2
     assert len(list((tmp_path / "out" / "plots").glob("*.png"))) > 5
+
+
+def test_a_swallowed_interrupt_stops_the_sweep_at_the_next_run(tmp_path):
+    """A Ctrl-C that Python ignored (raised inside a finaliser) is recorded in io.stop; the
+    sweep stops before its next run, with the combined file written."""
+    from humads_pin.io import stop
+    from humads_pin.sweep.runner import run_sweep
+
+    p = _spec(tmp_path, _FOUR_RUNS)
+    stop.REQUESTED.set()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_sweep(p, tmp_path / "out", plots=False, progress=False)
+    finally:
+        stop.REQUESTED.clear()
+    with h5py.File(tmp_path / "out" / "sweep.h5") as f:
+        assert f.attrs["n_pending"] == 4 and not f.attrs["complete"]

@@ -23,6 +23,7 @@ from typing import Any
 import click
 
 from humads_pin.errors import HumadsError
+from humads_pin.io import stop
 from humads_pin.io.config import MAX_LINE, shorten
 from humads_pin.io.forked import flush_std
 
@@ -144,34 +145,25 @@ def _run(command: click.Command, args: list[str] | None) -> None:
     sys.exit(0)
 
 
-#: Set by the interrupt handler: a KeyboardInterrupt raised inside a callback Python calls for
-#: itself (a weakref finaliser during garbage collection, say) is printed and ignored, so the
-#: command checks this flag when its block ends.
-_INTERRUPTED = threading.Event()
-
-
-def _raise_interrupt(signum, frame) -> None:
-    _INTERRUPTED.set()
-    raise KeyboardInterrupt
-
-
 @contextlib.contextmanager
 def sigterm_as_interrupt() -> Iterator[None]:
     """Within the block, SIGTERM (``kill``) and SIGINT (Ctrl-C) stop the command: finished
     results are saved, exit 130, even when the signal landed where Python swallows the
-    KeyboardInterrupt (then the block ends with one at its end)."""
+    KeyboardInterrupt (``io.stop``: the loops over runs stop at the next run, and the block
+    ends with one at its end)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    _INTERRUPTED.clear()
-    old = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGTERM, signal.SIGINT)}
+    stop.REQUESTED.clear()
+    old = {sig: signal.signal(sig, stop.handler) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         yield
-        if _INTERRUPTED.is_set():
+        if stop.REQUESTED.is_set():
             raise KeyboardInterrupt
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
+        stop.REQUESTED.clear()  # handled: later work in this process is not stopped by it
 
 
 def _clean(obj: Any) -> Any:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import sys
 from pathlib import Path
 
 import click
 
 from humads_pin.cli.common import OUT_DIR, HumadsCommand, dump_json, run, sigterm_as_interrupt
 from humads_pin.errors import InputError
+from humads_pin.io.forked import flush_std
 from humads_pin.io.outdir import output_folder
 from humads_pin.study.closed_loop import Models
 from humads_pin.study.conditions import CONDITIONS, STUDY_CONDITIONS
@@ -133,7 +133,7 @@ def main(
         click.echo(lateral_error_markdown(results))
         for p in written:
             click.echo(f"wrote {p}")
-    sys.stdout.flush()
+    flush_std()
 
 
 def _run(sc, pairs, models, out: Path | None, workers: int | None, quiet: bool) -> list[RunResult]:

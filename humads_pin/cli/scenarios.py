@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +11,7 @@ import click
 
 from humads_pin.cli.common import OUT_DIR, HumadsCommand, dump_json, sigterm_as_interrupt
 from humads_pin.errors import InputError
+from humads_pin.io.forked import flush_std
 from humads_pin.study.conditions import CONDITION_ALIASES, CONDITIONS
 
 RUN_FILE = "run.h5"
@@ -132,7 +132,7 @@ def run_cmd(
             click.echo(f"{sc.name} {s['condition']} {s['mode']}: {verdict} ({crit})")
         for p in written:
             click.echo(f"wrote {p}")
-    sys.stdout.flush()
+    flush_std()
 
 
 def _write(results, scores, out: Path) -> list[Path]:

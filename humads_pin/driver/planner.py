@@ -172,6 +172,11 @@ def nominal_posture(plant: ArmWheelPlant, params: PlannerParams | None = None) -
     return ik.solve(0.0, q0)
 
 
+#: Largest |J^T r| of the marker cost at a cached posture (``PostureTable._valid``) [m^2/rad
+#: weighted]: 175 times what the solver leaves (5.7e-7 at worst on the bundled arm).
+_STATIONARY_TOL = 1e-4
+
+
 def _table_key(plant: ArmWheelPlant, p: PlannerParams) -> tuple[str, dict[str, str]]:
     """The cache name of a posture table and what it is made from: the model's full
     serialisation (kinematics, inertias, frames), the planner parameters, this module's source
@@ -221,14 +226,10 @@ class PostureTable:
         if hit is not None and self._valid(plant, p, grid, hit):
             table, errs = hit["q_table"], hit["hand_errors_m"]
         else:
-            table, errs = self._solve(plant, p, grid, i0)
+            table, errs, elbows = self._solve(plant, p, grid, i0)
             if cache:
-                disk.save(
-                    "posture",
-                    key,
-                    {"grid_rad": grid, "q_table": table, "hand_errors_m": errs},
-                    about,
-                )
+                arrays = {"grid_rad": grid, "q_table": table, "hand_errors_m": errs}
+                disk.save("posture", key, {**arrays, "elbow_targets_m": elbows}, about)
         if errs.max() > p.hand_tolerance_m:
             bad = int(np.argmax(errs))
             raise SimulationError(
@@ -258,20 +259,30 @@ class PostureTable:
     def _valid(
         plant: ArmWheelPlant, p: PlannerParams, grid: np.ndarray, hit: dict[str, np.ndarray]
     ) -> bool:
-        """Whether a cached table is this one: the shapes and grid match, and its postures put
-        the hands where it says, within the tolerance (forward kinematics of every row, ~10 ms:
-        a damaged or foreign table that a hash cannot catch is solved again)."""
+        """Whether a cached table is one the solver gives here (~10 ms for the whole grid).
+
+        The shapes and the grid must match, and every row must be where the solver stops: the
+        hands within the tolerance of the rim, at the distance the entry records, and the
+        marker cost stationary (``|J^T r|`` under ``_STATIONARY_TOL``; the solver leaves it
+        under 6e-7, a posture moved 1e-3 rad along the arm's redundancy gives 7e-5). So a
+        damaged entry, one of another arm, or a table shifted by more than ~1e-3 rad is solved
+        again; a smaller deliberate edit would pass.
+        """
         table = hit.get("q_table", np.empty(0))
         errs = hit.get("hand_errors_m", np.empty(0))
+        elbows = hit.get("elbow_targets_m", np.empty(0))
         if not (
             table.shape == (grid.size, plant.n_arm)
             and errs.shape == (grid.size,)
+            and elbows.shape == (2, 3)
             and np.array_equal(hit.get("grid_rad", np.empty(0)), grid)
             and np.all(np.isfinite(table))
             and np.all(np.isfinite(errs))
+            and np.all(np.isfinite(elbows))
         ):
             return False
         ik = MarkerIK(plant, p)
+        ik.elbow_targets[:] = elbows
         q = pin.neutral(plant.model)
         for i, delta in enumerate(grid):
             q[: plant.n_arm] = table[i]
@@ -279,13 +290,17 @@ class PostureTable:
             e = ik.hand_errors_m(q).max()
             if not abs(e - errs[i]) <= 1e-9 + 1e-6 * errs[i] or e > p.hand_tolerance_m:
                 return False
+            r, jac = ik._residual(q)
+            if not float(np.max(np.abs(jac.T @ r))) <= _STATIONARY_TOL:
+                return False
         return True
 
     @staticmethod
     def _solve(
         plant: ArmWheelPlant, p: PlannerParams, grid: np.ndarray, i0: int
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """IK on every grid angle: (joint table [rad], worst hand-rim distance per angle [m])."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """IK on every grid angle: (joint table [rad], worst hand-rim distance per angle [m],
+        the elbow markers' targets [m])."""
         ik = MarkerIK(plant, p)
         q_nom = nominal_posture(plant, p)
         # Elbow markers sit where the nominal posture puts the elbows; a few fixed-point passes
@@ -304,7 +319,7 @@ class PostureTable:
                 q = ik.solve(float(grid[i]), q)
                 table[i] = q[: plant.n_arm]
                 errs[i] = ik.hand_errors_m(q).max()
-        return table, errs
+        return table, errs, ik.elbow_targets.copy()
 
     def evaluate(self, delta_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, dq/d delta, d2q/d delta2) at a steering angle."""

@@ -25,6 +25,8 @@ import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import TypeVar
 
+from humads_pin.io import stop
+
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -45,34 +47,42 @@ def flush_std() -> None:
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
+def _due_handlers() -> None:
+    """Nothing, as a Python call: CPython runs the signal handlers already due when a Python
+    function starts, so an interrupt that arrived just before the signals were blocked is
+    raised here, at a safe point, and not inside the fork's own callbacks (where Python would
+    ignore it with logging's lock still held)."""
+
+
 @contextlib.contextmanager
 def stop_signals_held() -> Iterator[None]:
-    """Hold Ctrl-C and SIGTERM within the block (they arrive when it ends): for code that
-    forks through a library (a fork-context process pool starts its workers on submit), where
-    an interrupt raised inside the fork's callbacks would be ignored by Python and lost."""
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+    """Hold Ctrl-C and SIGTERM within the block (they arrive when it ends): around a fork and
+    the recording of its child, and for code that forks through a library (a fork-context
+    process pool starts its workers on submit), where an interrupt raised inside the fork's
+    callbacks would be ignored by Python and lost. The signals are blocked in this thread, and
+    the commands' handler defers the stop (``io.stop.deferred``), since a signal can reach the
+    process through another thread."""
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, [])  # the mask, unchanged
+    with stop.deferred():  # the commands' handler records a stop here and raises it after
+        try:
+            # Blocked inside the try: an interrupt raised on the way in cannot leave them
+            # blocked.
+            signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+            _due_handlers()
+            yield
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, before)
 
 
-def _fork(child_handler: signal.Handlers) -> int:
-    """``os.fork`` with Ctrl-C and SIGTERM held until each side is ready: in the parent, a
-    handler that raised inside the fork's own callbacks (logging releases its lock there) would
-    be ignored by Python and the interrupt lost; the child gets ``child_handler`` for both
-    before they can arrive."""
-    flush_std()  # or the child would print the parent's buffered output again
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
-    pid = -1
-    try:
-        pid = os.fork()
-        if pid == 0:
-            for sig in _STOP_SIGNALS:
-                signal.signal(sig, child_handler)
-        return pid
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+def _as_child(handler: signal.Handlers) -> None:
+    """In a child forked under ``stop_signals_held``: its handler for Ctrl-C and SIGTERM, then
+    let them in. The parent forks with them held until it has recorded the child: an
+    interrupt raised inside the fork's own callbacks (logging releases its lock there) would be
+    ignored by Python and lost, and one raised before the child is recorded would leave it
+    running."""
+    for sig in _STOP_SIGNALS:
+        signal.signal(sig, handler)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
 
 
 def die_with_parent(parent_pid: int) -> None:
@@ -115,6 +125,28 @@ def _died(status: int) -> str:
     return f"its process exited with code {code} before returning a result"
 
 
+def _child_task(fn: Callable[[T], R], task: T, r: int, w: int, parent: int) -> None:
+    """A ``fork_each`` child: one task, its pickled result down the pipe, out (never returns)."""
+    import pickle
+
+    code = 1
+    try:
+        os.close(r)
+        # A crash is reported in one line by the parent, not as a C traceback.
+        faulthandler.disable()
+        die_with_parent(parent)
+        try:
+            payload = pickle.dumps(("ok", fn(task)), pickle.HIGHEST_PROTOCOL)
+        except Exception as exc:
+            line = " ".join(str(exc).split())
+            payload = pickle.dumps(("error", f"{type(exc).__name__}: {line}"))
+        with os.fdopen(w, "wb") as out:
+            out.write(payload)
+        code = 0
+    finally:
+        os._exit(code)
+
+
 def fork_each(
     tasks: Sequence[T],
     fn: Callable[[T], R],
@@ -144,28 +176,16 @@ def fork_each(
         while pending or running:
             while pending and len(running) < max(1, processes) and more():
                 task = pending.pop(0)
-                r, w = os.pipe()
-                pid = _fork(signal.SIG_IGN)
-                if pid == 0:  # the child: one task, its result down the pipe, out
-                    code = 1
-                    try:
-                        os.close(r)
-                        # A crash is reported in one line by the parent, not as a C traceback.
-                        faulthandler.disable()
-                        die_with_parent(parent)
-                        try:
-                            payload = pickle.dumps(("ok", fn(task)), pickle.HIGHEST_PROTOCOL)
-                        except Exception as exc:
-                            line = " ".join(str(exc).split())
-                            payload = pickle.dumps(("error", f"{type(exc).__name__}: {line}"))
-                        with os.fdopen(w, "wb") as out:
-                            out.write(payload)
-                        code = 0
-                    finally:
-                        os._exit(code)
-                os.close(w)
-                running[r] = (pid, task, bytearray())
-                sel.register(r, selectors.EVENT_READ)
+                flush_std()  # or the child would print the parent's buffered output again
+                with stop_signals_held():  # until the child is recorded (see _as_child)
+                    r, w = os.pipe()
+                    pid = os.fork()
+                    if pid == 0:
+                        _as_child(signal.SIG_IGN)
+                        _child_task(fn, task, r, w, parent)
+                    os.close(w)
+                    running[r] = (pid, task, bytearray())
+                    sel.register(r, selectors.EVENT_READ)
             if not running:
                 break
             for key, _ in sel.select():
@@ -174,10 +194,12 @@ def fork_each(
                 if chunk:
                     running[fd][2].extend(chunk)
                     continue
-                sel.unregister(fd)
-                os.close(fd)
-                pid, task, data = running.pop(fd)
-                _, status = os.waitpid(pid, 0)
+                with stop_signals_held():  # reaped and forgotten together: no zombie, no
+                    # stale pid for the clean-up below to kill
+                    _, status = os.waitpid(running[fd][0], 0)
+                    sel.unregister(fd)
+                    pid, task, data = running.pop(fd)
+                    os.close(fd)
                 try:
                     kind, value = pickle.loads(bytes(data))
                 except Exception:  # nothing, or a result cut short: the process died
@@ -246,21 +268,24 @@ def run_split(
     failed = False
     try:
         for _ in range(n - 1):
-            pid = _fork(signal.SIG_DFL)
-            if pid == 0:  # the child: its share, then out without the parent's cleanup
-                code = 1
-                try:
-                    die_with_parent(parent)
-                    os.close(done_r)
+            flush_std()  # or the child would print the parent's buffered output again
+            with stop_signals_held():  # until the child is recorded (see _as_child)
+                pid = os.fork()
+                if pid == 0:  # the child: its share, then out without the parent's cleanup
+                    code = 1
+                    try:
+                        _as_child(signal.SIG_DFL)
+                        die_with_parent(parent)
+                        os.close(done_r)
 
-                    def report(k: int) -> None:
-                        os.write(done_w, struct.pack("=I", k))
+                        def report(k: int) -> None:
+                            os.write(done_w, struct.pack("=I", k))
 
-                    work(share(report))
-                    code = 0
-                finally:
-                    os._exit(code)
-            children.add(pid)
+                        work(share(report))
+                        code = 0
+                    finally:
+                        os._exit(code)
+                children.add(pid)
         os.close(done_w)
         done_w = -1
         work(share(done_here.append))

@@ -13,6 +13,7 @@ from pathlib import Path
 from humads_pin.ads.protocol import make_assist
 from humads_pin.driver.controller import DRIVER_MODES, DriverGains, driver_mode
 from humads_pin.errors import InputError
+from humads_pin.io import stop
 from humads_pin.io.forked import die_with_parent, stop_signals_held
 from humads_pin.study.closed_loop import Models, simulate
 from humads_pin.study.conditions import CONDITIONS
@@ -200,6 +201,7 @@ def run_study(
     if workers == 1:
         models = models or Models(scenario)
         for c, m in pairs:
+            stop.check()  # a Ctrl-C Python swallowed (io/stop.py) ends the study here
             r = run_one(scenario, c, m, models)
             done.append(r)
             report(r)
@@ -223,6 +225,7 @@ def run_study(
         with stop_signals_held():  # the fork-context pool forks its workers on submit
             futures = {pool.submit(run_one, scenario, c, m): (c, m) for c, m in pairs}
         for fut in as_completed(futures):
+            stop.check()
             r = fut.result()
             by_pair[futures[fut]] = r
             done.append(r)

@@ -29,7 +29,9 @@ from pathlib import Path
 from typing import Any
 
 from humads_pin.errors import HumadsError, InputError
+from humads_pin.io import stop
 from humads_pin.io.config import quote
+from humads_pin.io.forked import stop_signals_held
 from humads_pin.io.hdf5 import to_jsonable
 from humads_pin.io.outdir import output_folder
 from humads_pin.sweep.spec import RunSpec, base_scenario, load_sweep_spec, plan
@@ -140,7 +142,9 @@ class Progress:
         self.total, self.enabled, self.width = total, enabled and total > 0, width
         self.done = self.failed = 0
         self.t0 = time.perf_counter()
-        self.tty = sys.stderr.isatty()
+        # No stderr at all (closed, a daemon): no bar.
+        self.enabled = self.enabled and sys.stderr is not None
+        self.tty = sys.stderr is not None and sys.stderr.isatty()
 
     def update(self, ok: bool, label: str = "") -> None:
         """Count one finished run and redraw the bar."""
@@ -239,6 +243,7 @@ def _execute(client, runs: Sequence[RunSpec], out: Path, save_signals: bool, bar
     failed = 0
     try:
         for fut in as_completed(futures):
+            stop.check()  # a Ctrl-C Python swallowed (io/stop.py) ends the sweep here
             r = futures.pop(fut)
             try:
                 res = fut.result()
@@ -407,6 +412,7 @@ def _run_here(
 
     def more() -> bool:  # asked by fork_each right before it starts the next run
         nonlocal n_started
+        stop.check()  # a Ctrl-C Python swallowed (io/stop.py) ends the sweep here
         if walls:
             left = runs[n_started:]
             new_models = len({keys.get(r.run_id, "") for r in left} - set(_MODELS))
@@ -471,11 +477,15 @@ def _run_locked(
             finished = True
         finally:
             bar.close()
-            records = read_records(out, runs)
-            files = [
-                rebuild_combined(out, spec, runs, _file_attrs(spec, base, save_signals), records),
-                write_csv(out, spec, runs, records),
-            ]
+            # A second Ctrl-C waits until the combined files stand (then stops the command).
+            with stop_signals_held():
+                records = read_records(out, runs)
+                files = [
+                    rebuild_combined(
+                        out, spec, runs, _file_attrs(spec, base, save_signals), records
+                    ),
+                    write_csv(out, spec, runs, records),
+                ]
     # The cluster is down before the plots: they need none of it.
     if finished and plots:
         # Nothing new since the last call (a resume that ran nothing): the plots on disk
