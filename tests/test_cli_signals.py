@@ -114,3 +114,20 @@ def test_killed_sweep_leaves_no_process(tmp_path):
     proc.kill()
     proc.communicate(timeout=30)
     _assert_gone(spawned, timeout_s=20.0)
+
+
+def test_sigterm_stops_the_impedance_validation_and_leaves_no_folder(tmp_path):
+    """`kill` during the validation: exit 130 with one line, and the empty new folder goes."""
+    proc = _start(["humads_pin.validate_impedance", "--out", "vi"], tmp_path)
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "vi").is_dir():  # the folder exists once the inputs are checked
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.01)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    if proc.returncode == 0:
+        pytest.skip("the validation finished before the signal arrived")
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "error: interrupted"
+    assert not (tmp_path / "vi").exists()

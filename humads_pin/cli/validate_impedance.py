@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from humads_pin.cli.common import OUT_DIR, HumadsCommand, dump_json, run
+from humads_pin.cli.common import OUT_DIR, HumadsCommand, dump_json, run, sigterm_as_interrupt
 from humads_pin.driver.controller import DRIVER_MODES
 from humads_pin.errors import InputError
 from humads_pin.io.outdir import output_folder
@@ -67,7 +67,8 @@ def main(
         )
     prepared = validation_plant(dt_s)  # every input is checked before the output folder is touched
     folder = output_folder(out_dir) if out_dir is not None else contextlib.nullcontext()
-    with folder as out:
+    # `kill` (SIGTERM) stops like Ctrl-C: exit 130, and a folder left empty is removed.
+    with folder as out, sigterm_as_interrupt():
         results = validate(modes, dt_s, spec_path, prepared)
         written = write_outputs(results, out) if out is not None else []
     if as_json:
