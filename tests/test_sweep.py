@@ -205,20 +205,11 @@ def test_resume_runs_only_missing(tmp_path, scheduler):
     assert (third.n_skipped, third.n_run) == (6, 0)
 
 
-def test_ctrl_c_keeps_completed_runs_then_resume_completes(tmp_path, scheduler):
-    """SIGINT to the whole process group, like Ctrl-C in a terminal; default local cluster."""
-    from humads_pin.sweep.runner import run_sweep
-
-    base = SHORT_BASE.replace("analysis_s = 1.0", "analysis_s = 12.0")
-    p = _spec(
-        tmp_path,
-        'conditions = ["no_conflict"]\nmodes = ["relaxed"]\n[parameters]\n'
-        '"ads.torque_limit_nm" = { start = 1.0, stop = 7.0, num = 12 }\n',
-        base=base,
-    )
-    out = tmp_path / "out"
+def _ctrl_c_after_first_part(p: Path, out: Path, *extra: str) -> tuple[subprocess.Popen, str, int]:
+    """Start the sweep command as a program in its own process group, send SIGINT to the
+    group (Ctrl-C in a terminal) once the first part file exists; (process, stderr, parts)."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "humads_pin.sweep", str(p), "--out", str(out), "--workers", "1"],
+        [sys.executable, "-m", "humads_pin.sweep", str(p), "--out", str(out), *extra],
         cwd=ROOT,
         env={**os.environ, "PYTHONPATH": str(ROOT)},
         stdout=subprocess.PIPE,
@@ -233,7 +224,22 @@ def test_ctrl_c_keeps_completed_runs_then_resume_completes(tmp_path, scheduler):
         time.sleep(0.01)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    n_done = len(list(parts.glob("*.h5")))
+    return proc, err, len(list(parts.glob("*.h5")))
+
+
+def test_ctrl_c_keeps_completed_runs_then_resume_completes(tmp_path, scheduler):
+    """SIGINT to the whole process group, like Ctrl-C in a terminal; default local cluster."""
+    from humads_pin.sweep.runner import run_sweep
+
+    base = SHORT_BASE.replace("analysis_s = 1.0", "analysis_s = 12.0")
+    p = _spec(
+        tmp_path,
+        'conditions = ["no_conflict"]\nmodes = ["relaxed"]\n[parameters]\n'
+        '"ads.torque_limit_nm" = { start = 1.0, stop = 7.0, num = 12 }\n',
+        base=base,
+    )
+    out = tmp_path / "out"
+    proc, err, n_done = _ctrl_c_after_first_part(p, out, "--workers", "1")
     if proc.returncode == 0:
         pytest.skip("the sweep finished before the interrupt arrived")
     assert proc.returncode == 130, err
@@ -446,23 +452,7 @@ def test_ctrl_c_on_the_local_path_keeps_runs_and_leaves_no_process(tmp_path):
         base=base,
     )
     out = tmp_path / "out"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "humads_pin.sweep", str(p), "--out", str(out)],
-        cwd=ROOT,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    parts = out / "sweep.parts"
-    deadline = time.monotonic() + 90
-    while not (parts.is_dir() and any(parts.glob("*.h5"))) and proc.poll() is None:
-        assert time.monotonic() < deadline
-        time.sleep(0.01)
-    os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    n_done = len(list(parts.glob("*.h5")))
+    proc, err, n_done = _ctrl_c_after_first_part(p, out)
     if proc.returncode == 0:
         pytest.skip("the sweep finished before the interrupt arrived")
     assert proc.returncode == 130, err

@@ -142,30 +142,23 @@ def _write(results, scores, out: Path) -> list[Path]:
 
     from humads_pin.io.hdf5 import Signal, save_figure, write_hdf5
     from humads_pin.study.metrics import lateral_error_m
-    from humads_pin.study.result import SIGNALS
     from humads_pin.study.scenario_plots import SCENARIO_FIGURES
+    from humads_pin.study.store import run_group, run_key
 
     sc = results[0].scenario
     every = sc.simulation.log_every
     tree: dict[str, Any] = {"runs": {}, "scenario_name": sc.name, "score_kind": sc.score}
     for r, s in zip(results, scores, strict=True):
-        sig = {k: Signal(v[::every], SIGNALS[k][0], SIGNALS[k][1]) for k, v in r.signals.items()}
-        sig["lateral_error"] = Signal(
+        group = run_group(r, every)
+        group["signals"]["lateral_error"] = Signal(
             lateral_error_m(r)[::every],
             "m",
             "lateral error: y - y_ref, or on a road the offset perpendicular to the path (Frenet)",
         )
-        tree["runs"][f"{r.condition}__{r.mode}"] = {
-            "signals": sig,
-            "metrics": {
-                k: (float(v) if not isinstance(v, bool) else int(v)) for k, v in r.metrics.items()
-            },
-            "condition": r.condition,
-            "mode": r.mode,
+        tree["runs"][run_key(r)] = {
+            **group,
             "passed": int(s["passed"]),
             "score_json": json.dumps(s),
-            "dt_s": r.dt_s,
-            "log_every": every,
         }
     params = {
         "scenario": sc,

@@ -111,6 +111,13 @@ def atomic_path(final: Path):
             tmp.unlink()
 
 
+def remove_temporaries(folder: Path, pid: int) -> None:
+    """Delete what ``atomic_path`` calls of process ``pid`` left in ``folder`` (a killed
+    writer's half-written files)."""
+    for p in Path(folder).glob(f".*.tmp-{pid}"):
+        p.unlink(missing_ok=True)
+
+
 #: Attribute holding the SHA-256 of a dataset's bytes (C order, as written).
 CHECKSUM_ATTR = "sha256"
 

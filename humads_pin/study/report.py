@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -132,7 +133,7 @@ def lateral_error_markdown(runs: Sequence[RunResult]) -> str:
 
 def write_report(runs: list[RunResult], out: Path, figures: bool = True) -> list[Path]:
     """table3.md and the figures of a study (after its HDF5 file, so plots never lose runs)."""
-    from humads_pin.io.hdf5 import atomic_path, save_figure
+    from humads_pin.io.hdf5 import atomic_path, remove_temporaries, save_figure
 
     tables = (
         "# Overtaking study: humads-pin vs paper\n\n## Peak values\n\n"
@@ -159,12 +160,13 @@ def write_report(runs: list[RunResult], out: Path, figures: bool = True) -> list
                 save_figure(fig, out / name)
                 plt.close(fig)
 
-        def leftovers(pid: int) -> None:  # what a killed drawing process left half-written
-            for p in out.glob(f".*.tmp-{pid}"):
-                p.unlink(missing_ok=True)
-
         # Each figure takes 0.3-0.8 s (9 runs of 4400 samples): two per process at least.
         names = list(FIGURES)
-        run_split(names, draw, default_processes(len(names), min_per_process=2), leftovers)
+        run_split(
+            names,
+            draw,
+            default_processes(len(names), min_per_process=2),
+            functools.partial(remove_temporaries, out),
+        )
         written += [out / name for name in names]
     return written

@@ -13,6 +13,7 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -158,6 +159,29 @@ def _load_run(g, name: str, scenario: Scenario, p: Path) -> RunResult:
     )
 
 
+def run_key(r: RunResult) -> str:
+    """A run's group name in a result file: ``condition__mode``."""
+    return f"{r.condition}__{r.mode}"
+
+
+def run_group(r: RunResult, every: int) -> dict[str, Any]:
+    """The part of a run's HDF5 group every result file shares: its signals (every
+    ``every``-th step, with units), metrics (booleans as 0/1), condition, mode, dt and
+    decimation."""
+    return {
+        "signals": {
+            k: Signal(v[::every], SIGNALS[k][0], SIGNALS[k][1]) for k, v in r.signals.items()
+        },
+        "metrics": {
+            k: (float(v) if not isinstance(v, bool) else int(v)) for k, v in r.metrics.items()
+        },
+        "condition": r.condition,
+        "mode": r.mode,
+        "dt_s": r.dt_s,
+        "log_every": every,
+    }
+
+
 def write_study(
     results: Sequence[RunResult], out: Path, figures: bool = True, complete: bool = True
 ) -> list[Path]:
@@ -172,18 +196,10 @@ def write_study(
     every = sc.simulation.log_every
     tree: dict = {"runs": {}, "complete": int(complete), "n_runs": len(results)}
     for r in results:
-        sig = {k: Signal(v[::every], SIGNALS[k][0], SIGNALS[k][1]) for k, v in r.signals.items()}
-        tree["runs"][f"{r.condition}__{r.mode}"] = {
-            "signals": sig,
-            "metrics": {
-                k: (float(v) if not isinstance(v, bool) else int(v)) for k, v in r.metrics.items()
-            },
-            "condition": r.condition,
-            "mode": r.mode,
+        tree["runs"][run_key(r)] = {
+            **run_group(r, every),
             "joint_names": list(r.joint_names),
             "nominal_joint_torque_nm": [float(x) for x in r.nominal_joint_torque_nm],
-            "dt_s": r.dt_s,
-            "log_every": every,
             "sim_time_s": r.sim_time_s,
             "wall_time_s": r.wall_time_s,
         }

@@ -18,6 +18,7 @@ intact plus the parts of every run finished since; the next invocation skips the
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import textwrap
@@ -30,6 +31,7 @@ from humads_pin.io.hdf5 import (
     Signal,
     atomic_path,
     provenance,
+    remove_temporaries,
     verify_datasets,
     write_hdf5,
 )
@@ -339,11 +341,12 @@ def write_plots(
     matplotlib.use("Agg")
     import matplotlib.pyplot  # noqa: F401  (imported once here, inherited by the forks)
 
-    def leftovers(pid: int) -> None:  # what a killed drawing process left half-written
-        for p in folder.glob(f".*.tmp-{pid}"):
-            p.unlink(missing_ok=True)
-
-    run_split(keys, lambda chunk: _draw_plots(folder, spec, ok, chunk), processes, leftovers)
+    run_split(
+        keys,
+        lambda chunk: _draw_plots(folder, spec, ok, chunk),
+        processes,
+        functools.partial(remove_temporaries, folder),  # what a killed drawer left
+    )
     return paths
 
 
