@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 def header(title: str) -> None:
     from humads_pin import __version__
-    from humads_pin.io.hdf5 import git_revision, library_versions
+    from humads_pin.store.hdf5 import git_revision, library_versions
 
     libs = library_versions()
     print(f"# {title}")

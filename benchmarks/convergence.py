@@ -13,8 +13,8 @@ import dataclasses
 
 from _common import header
 
-from humads_pin.study.runner import plan_runs, run_study
-from humads_pin.study.scenario import load_scenario
+from humads_pin.experiments.study import plan_runs, run_study
+from humads_pin.scenario.scenario import load_scenario
 
 KEYS = (
     "peak_lateral_error_m",

@@ -15,8 +15,8 @@ import argparse
 import numpy as np
 from _common import header
 
-from humads_pin.driver.planner import PostureTable
-from humads_pin.plant.dynamics import ArmWheelPlant, ColumnParams, GripParams, load_model
+from humads_pin.blocks.planner import PostureTable
+from humads_pin.blocks.plant import ArmWheelPlant, ColumnParams, GripParams, load_model
 
 
 def main() -> None:

@@ -31,10 +31,8 @@ import numpy as np
 import pinocchio as pin
 from _common import header
 
-from humads_pin.driver.controller import TENSE, DriverGains, MotionController
-from humads_pin.driver.planner import PostureTable
-from humads_pin.plant.body import HAND_FRAMES, RIM_FRAMES, WHEEL_JOINT, urdf_dir
-from humads_pin.plant.compiled import (
+from humads_pin.blocks.body import HAND_FRAMES, RIM_FRAMES, WHEEL_JOINT, urdf_dir
+from humads_pin.blocks.compiled import (
     OUT_COLUMN_TORQUE,
     OUT_HAND_TORQUE,
     OUT_PLANNED,
@@ -44,7 +42,9 @@ from humads_pin.plant.compiled import (
     output_size,
     warm_up,
 )
-from humads_pin.plant.dynamics import ArmWheelPlant, load_model
+from humads_pin.blocks.controller import TENSE, DriverGains, MotionController
+from humads_pin.blocks.planner import PostureTable
+from humads_pin.blocks.plant import ArmWheelPlant, load_model
 
 DT_S = 5e-3
 URDF = "driver_wheel.urdf"
@@ -221,9 +221,9 @@ def closed_loop_rtfs(model, m, repeats: int) -> None:
     arm-wheel engines, the 8 hands-on runs of the paper's study, interleaved."""
     import dataclasses
 
-    from humads_pin.study.closed_loop import Models, simulate
-    from humads_pin.study.conditions import CONDITIONS, STUDY_CONDITIONS
-    from humads_pin.study.scenario import ENGINES, load_scenario
+    from humads_pin.scenario.conditions import CONDITIONS, STUDY_CONDITIONS
+    from humads_pin.scenario.scenario import ENGINES, load_scenario
+    from humads_pin.sim.loop import Models, simulate
 
     ENGINES["mujoco"] = lambda plant, table, gains: MujocoCore(m, plant, table, gains)
     base = load_scenario()

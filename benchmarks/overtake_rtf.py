@@ -13,9 +13,9 @@ import statistics
 
 from _common import header
 
-from humads_pin.study.closed_loop import Models, simulate
-from humads_pin.study.conditions import CONDITIONS
-from humads_pin.study.scenario import load_scenario
+from humads_pin.scenario.conditions import CONDITIONS
+from humads_pin.scenario.scenario import load_scenario
+from humads_pin.sim.loop import Models, simulate
 
 
 def main() -> None:

@@ -9,10 +9,10 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from humads_pin.study.closed_loop import Models
-from humads_pin.study.runner import run
-from humads_pin.study.scenario import load_scenario
-from humads_pin.study.score import score_run
+from humads_pin.analysis.score import score_run
+from humads_pin.experiments.study import run
+from humads_pin.scenario.scenario import load_scenario
+from humads_pin.sim.loop import Models
 
 KEYS = (
     "peak_lateral_error_m",

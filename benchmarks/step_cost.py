@@ -3,7 +3,7 @@
 python benchmarks/step_cost.py [--steps N] [--repeats N]
 
 Two engines, interleaved (one run of each per repeat): the reference (NumPy/Pinocchio calls,
-as the closed loop makes them) and the compiled core (humads_pin.plant.compiled, one numba
+as the closed loop makes them) and the compiled core (humads_pin.blocks.compiled, one numba
 function around two Pinocchio calls).
 """
 
@@ -17,10 +17,10 @@ import time
 import numpy as np
 from _common import header
 
-from humads_pin.driver.controller import RELAXED, TENSE, DriverGains, MotionController
-from humads_pin.driver.planner import PostureTable
-from humads_pin.plant.compiled import CompiledCore, warm_up
-from humads_pin.plant.dynamics import ArmWheelPlant, load_model
+from humads_pin.blocks.compiled import CompiledCore, warm_up
+from humads_pin.blocks.controller import RELAXED, TENSE, DriverGains, MotionController
+from humads_pin.blocks.planner import PostureTable
+from humads_pin.blocks.plant import ArmWheelPlant, load_model
 
 
 def _plant(model, table: PostureTable) -> ArmWheelPlant:

@@ -22,9 +22,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=None)
     args = ap.parse_args()
     header("9-run overtaking study, simulation and metrics, no files")
-    from humads_pin.study.closed_loop import Models, warm_up_compiled
-    from humads_pin.study.runner import plan_runs, run_study
-    from humads_pin.study.scenario import load_scenario
+    from humads_pin.experiments.study import plan_runs, run_study
+    from humads_pin.scenario.scenario import load_scenario
+    from humads_pin.sim.loop import Models, warm_up_compiled
 
     sc = load_scenario()
     warm_up_compiled(verbose=False)

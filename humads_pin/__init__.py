@@ -10,60 +10,62 @@ Python API (docs/api.md)::
     r.metrics["peak_lateral_error_m"], r.plot()
 
 Units are SI and part of every name (``peak_lateral_error_m``, ``stiffness_nm_per_rad``).
+
+The names below are resolved on first use (PEP 562), so importing one layer of the package
+(``humads_pin.core.errors``, say) does not import every other layer; docs/architecture.md.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
+import importlib
+from typing import Any
 
-__version__ = "0.2.0"
+from humads_pin.core.resources import PACKAGE_DIR
+from humads_pin.core.resources import VERSION as __version__
 
-#: Top of the source tree (holds ``urdf/`` and ``scenarios/``).
-PACKAGE_DIR = Path(__file__).resolve().parent
+#: Public name -> the module that defines it.
+_API: dict[str, str] = {
+    "AdsObservation": "humads_pin.blocks.ads.protocol",
+    "SteeringAssist": "humads_pin.blocks.ads.protocol",
+    "AdsParams": "humads_pin.blocks.ads.paper",
+    "PaperAds": "humads_pin.blocks.ads.paper",
+    "DRIVER_MODES": "humads_pin.blocks.controller",
+    "DriverGains": "humads_pin.blocks.controller",
+    "HumadsError": "humads_pin.core.errors",
+    "InputError": "humads_pin.core.errors",
+    "SimulationError": "humads_pin.core.errors",
+    "BodyParams": "humads_pin.blocks.body",
+    "CabinParams": "humads_pin.blocks.cabin",
+    "Models": "humads_pin.sim.models",
+    "simulate": "humads_pin.sim.loop",
+    "CONDITIONS": "humads_pin.scenario.conditions",
+    "Condition": "humads_pin.scenario.conditions",
+    "SIGNALS": "humads_pin.sim.diagram",
+    "RunResult": "humads_pin.sim.result",
+    "plan_runs": "humads_pin.experiments.study",
+    "run": "humads_pin.experiments.run",
+    "run_study": "humads_pin.experiments.study",
+    "Scenario": "humads_pin.scenario.scenario",
+    "load_scenario": "humads_pin.scenario.scenario",
+    "load_study": "humads_pin.store.study",
+    "write_study": "humads_pin.store.study",
+    "run_population": "humads_pin.experiments.population",
+    "SweepOutcome": "humads_pin.experiments.sweep",
+    "run_sweep": "humads_pin.experiments.sweep",
+}
 
-# The public API; PACKAGE_DIR must exist before these imports (resources.py reads it).
-from humads_pin.ads import AdsObservation, AdsParams, PaperAds, SteeringAssist  # noqa: E402
-from humads_pin.driver.controller import DRIVER_MODES, DriverGains  # noqa: E402
-from humads_pin.errors import HumadsError, InputError, SimulationError  # noqa: E402
-from humads_pin.plant.body import BodyParams  # noqa: E402
-from humads_pin.plant.cabin import CabinParams  # noqa: E402
-from humads_pin.study.closed_loop import Models, simulate  # noqa: E402
-from humads_pin.study.conditions import CONDITIONS, Condition  # noqa: E402
-from humads_pin.study.result import SIGNALS, RunResult  # noqa: E402
-from humads_pin.study.runner import plan_runs, run, run_study  # noqa: E402
-from humads_pin.study.scenario import Scenario, load_scenario  # noqa: E402
-from humads_pin.study.store import load_study, write_study  # noqa: E402
-from humads_pin.sweep.population import run_population  # noqa: E402
-from humads_pin.sweep.runner import SweepOutcome, run_sweep  # noqa: E402
+__all__ = sorted([*_API, "PACKAGE_DIR", "__version__"])
 
-__all__ = [
-    "CONDITIONS",
-    "DRIVER_MODES",
-    "PACKAGE_DIR",
-    "SIGNALS",
-    "AdsObservation",
-    "AdsParams",
-    "BodyParams",
-    "CabinParams",
-    "Condition",
-    "DriverGains",
-    "HumadsError",
-    "InputError",
-    "Models",
-    "PaperAds",
-    "RunResult",
-    "Scenario",
-    "SimulationError",
-    "SteeringAssist",
-    "SweepOutcome",
-    "__version__",
-    "load_scenario",
-    "load_study",
-    "plan_runs",
-    "run",
-    "run_population",
-    "run_study",
-    "run_sweep",
-    "simulate",
-    "write_study",
-]
+
+def __getattr__(name: str) -> Any:
+    """The public API's names, imported from their modules on first use."""
+    module = _API.get(name)
+    if module is None:
+        raise AttributeError(f"module 'humads_pin' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

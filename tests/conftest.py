@@ -8,12 +8,12 @@ import tempfile
 
 import pytest
 
-from humads_pin.driver.planner import PostureTable
-from humads_pin.plant.dynamics import FREE_COLUMN, ArmWheelPlant, load_model
+from humads_pin.blocks.planner import PostureTable
+from humads_pin.blocks.plant import FREE_COLUMN, ArmWheelPlant, load_model
 
 
 def pytest_configure(config):
-    """One posture-table cache per test run (humads_pin.io.cache), made by the controller
+    """One posture-table cache per test run (humads_pin.core.cache), made by the controller
     and inherited by the xdist workers and the commands the tests start: the user's own
     cache is never touched, and no run depends on an earlier one."""
     if not hasattr(config, "workerinput"):
@@ -48,7 +48,7 @@ def validation_table(validation_model):
 
 @pytest.fixture(scope="session")
 def default_scenario():
-    from humads_pin.study.scenario import load_scenario
+    from humads_pin.scenario.scenario import load_scenario
 
     return load_scenario()
 
@@ -56,7 +56,7 @@ def default_scenario():
 @pytest.fixture(scope="session")
 def study(default_scenario):
     """The paper's 9-run study on the default scenario, run once per test session."""
-    from humads_pin.study.runner import plan_runs, run_study
+    from humads_pin.experiments.study import plan_runs, run_study
 
     pairs = plan_runs(
         ["mc", "no_conflict", "conflict1", "conflict2", "ads_only"], ["tense", "relaxed"]
@@ -69,7 +69,7 @@ def study(default_scenario):
 _CLUSTER = """
 import logging, signal, sys, threading
 from distributed import LocalCluster
-from humads_pin.io.forked import die_with_parent
+from humads_pin.core.forked import die_with_parent
 
 die_with_parent(int(sys.argv[1]))
 stop = threading.Event()

@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from humads_pin.ads.actuator import SteeringActuator
-from humads_pin.ads.paper import AdsParams, PaperAds
-from humads_pin.ads.protocol import AdsObservation, SteeringAssist
-from humads_pin.errors import InputError, SimulationError
+from humads_pin.blocks.ads.actuator import SteeringActuator
+from humads_pin.blocks.ads.paper import AdsParams, PaperAds
+from humads_pin.blocks.ads.protocol import AdsObservation, SteeringAssist
+from humads_pin.core.errors import InputError, SimulationError
 
 
 def _obs(delta: float, ref: float, t: float = 1.0) -> AdsObservation:

@@ -15,7 +15,7 @@ import pytest
 import humads_pin as h
 from humads_pin.cli.common import run as run_cli
 from humads_pin.cli.overtake import main as overtake_main
-from humads_pin.errors import InputError, SimulationError
+from humads_pin.core.errors import InputError, SimulationError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -188,7 +188,7 @@ def test_mode_overrides_key_by_key(tmp_path):
 
 
 def test_sweep_varies_modes_and_assist_params(tmp_path):
-    from humads_pin.sweep.spec import load_sweep_spec, plan
+    from humads_pin.scenario.sweep_spec import load_sweep_spec, plan
 
     sc = _copy_scenario(
         tmp_path,

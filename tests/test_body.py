@@ -7,8 +7,7 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 
-from humads_pin.errors import InputError
-from humads_pin.plant.body import (
+from humads_pin.blocks.body import (
     ARM_JOINTS,
     FOREARM,
     HAND,
@@ -19,6 +18,7 @@ from humads_pin.plant.body import (
     urdf_dir,
     urdf_text,
 )
+from humads_pin.core.errors import InputError
 
 
 @pytest.mark.parametrize("fname", sorted(URDF_FILES))

@@ -10,8 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from humads_pin.errors import InputError
-from humads_pin.plant.body import (
+from humads_pin.blocks.body import (
     DE_LEVA,
     DEFAULT_BODY,
     BodyParams,
@@ -21,7 +20,8 @@ from humads_pin.plant.body import (
     segment_masses_kg,
     urdf_text,
 )
-from humads_pin.plant.dynamics import driver_model
+from humads_pin.blocks.plant import driver_model
+from humads_pin.core.errors import InputError
 
 G = 9.81  # Pinocchio's default gravity [m/s^2]
 BODIES = [BodyParams(1.6, 55.0, "female"), BodyParams(1.9, 100.0, "male")]
@@ -66,8 +66,8 @@ def _shoulder_gravity_closed_form(model, q) -> float:
 
 
 def test_heavier_driver_has_the_larger_shoulder_gravity_torque():
-    from humads_pin.study.closed_loop import Models
-    from humads_pin.study.scenario import load_scenario
+    from humads_pin.scenario.scenario import load_scenario
+    from humads_pin.sim.loop import Models
 
     sc = load_scenario()
     torques = []
@@ -84,8 +84,8 @@ def test_heavier_driver_has_the_larger_shoulder_gravity_torque():
 
 @pytest.mark.parametrize("body", BODIES, ids=str)
 def test_scaled_bodies_run_the_overtaking_study(body):
-    from humads_pin.study.runner import plan_runs, run_study
-    from humads_pin.study.scenario import load_scenario
+    from humads_pin.experiments.study import plan_runs, run_study
+    from humads_pin.scenario.scenario import load_scenario
 
     sc = dataclasses.replace(load_scenario(), body=body)
     runs = run_study(sc, plan_runs(["conflict1"], ["tense", "relaxed"]), progress=False)
@@ -108,8 +108,8 @@ def test_seat_placement_keeps_the_farthest_grip_reachable(body):
 
 
 def test_scenario_body_table_and_cache_key(tmp_path):
-    from humads_pin.study.closed_loop import Models
-    from humads_pin.study.scenario import load_scenario
+    from humads_pin.scenario.scenario import load_scenario
+    from humads_pin.sim.loop import Models
 
     f = tmp_path / "s.toml"
     f.write_text('[body]\nstature_m = 1.6\nmass_kg = 55.0\nsex = "female"\n')

@@ -6,8 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from humads_pin.plant.cabin import CabinLoads, CabinMotion, vehicle_cabin_motion
-from humads_pin.plant.dynamics import driver_model, driver_urdf_xml
+from humads_pin.blocks.cabin import CabinLoads, CabinMotion, vehicle_cabin_motion
+from humads_pin.blocks.plant import driver_model, driver_urdf_xml
 
 G = np.array([0.0, 0.0, -9.81])  # Pinocchio's default gravity [m/s^2]
 
@@ -110,10 +110,10 @@ def test_engines_agree_with_cabin_loads_on(default_scenario):
     """Both engines add the same f_cabin to the same step (1e-9), and the loads change the run."""
     import dataclasses
 
-    from humads_pin.driver.controller import DRIVER_MODES
-    from humads_pin.plant.cabin import CabinParams
-    from humads_pin.study.closed_loop import Models, simulate
-    from humads_pin.study.conditions import CONDITIONS
+    from humads_pin.blocks.cabin import CabinParams
+    from humads_pin.blocks.controller import DRIVER_MODES
+    from humads_pin.scenario.conditions import CONDITIONS
+    from humads_pin.sim.loop import Models, simulate
 
     on = dataclasses.replace(default_scenario, cabin=CabinParams(inertial_loads=True))
     models = Models(on)
@@ -137,8 +137,8 @@ def test_engines_agree_with_cabin_loads_on(default_scenario):
 
 
 def test_cabin_table_in_a_scenario(tmp_path):
-    from humads_pin.errors import InputError
-    from humads_pin.study.scenario import load_scenario
+    from humads_pin.core.errors import InputError
+    from humads_pin.scenario.scenario import load_scenario
 
     f = tmp_path / "s.toml"
     f.write_text("[cabin]\ninertial_loads = true\n")
@@ -151,8 +151,8 @@ def test_cabin_table_in_a_scenario(tmp_path):
 
 def test_cabin_motion_sees_the_crosswind():
     """A lateral force on the car accelerates the cabin too: a_y includes F / m."""
-    from humads_pin.plant.cabin import CabinParams, motion_from_vehicle
-    from humads_pin.vehicle.bicycle import Vehicle
+    from humads_pin.blocks.cabin import CabinParams, motion_from_vehicle
+    from humads_pin.blocks.vehicle import Vehicle
 
     car = Vehicle(speed_mps=20.0, beta_rad=0.01, yaw_rate_radps=0.1)
     calm = motion_from_vehicle(car, 0.05, 10.0, CabinParams())

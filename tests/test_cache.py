@@ -1,4 +1,4 @@
-"""The on-disk cache (humads_pin.io.cache) and the posture table it serves: a hit equals a
+"""The on-disk cache (humads_pin.core.cache) and the posture table it serves: a hit equals a
 fresh solve bit for bit, any change to the model or the parameters misses, and a damaged,
 foreign, unwritable or disabled cache only costs time."""
 
@@ -10,9 +10,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from humads_pin.driver.planner import PlannerParams, PostureTable, _table_key
-from humads_pin.io import cache
-from humads_pin.plant.dynamics import ArmWheelPlant
+from humads_pin.blocks.planner import PlannerParams, PostureTable, _table_key
+from humads_pin.blocks.plant import ArmWheelPlant
+from humads_pin.core import cache
 
 
 @pytest.fixture
@@ -110,7 +110,7 @@ def entry(driver_model, tmp_path_factory):
 def _along_redundancy(model, arrays, step_rad: float) -> np.ndarray:
     """The table with every row moved ``step_rad`` along the hands' null space: the hands stay
     on the rim (to second order), only the elbows move."""
-    from humads_pin.driver.planner import MarkerIK
+    from humads_pin.blocks.planner import MarkerIK
 
     plant = ArmWheelPlant(model)
     ik = MarkerIK(plant, PlannerParams())

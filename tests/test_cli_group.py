@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from humads_pin.study.plots import FIGURES
+from humads_pin.plots.study import FIGURES
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -92,9 +92,9 @@ def test_report_redraws_a_study_without_simulating(tmp_path):
 
 def test_report_loader_round_trip(tmp_path):
     """The loader rebuilds the scenario and metrics exactly as the study wrote them."""
-    from humads_pin.study.runner import run_study
-    from humads_pin.study.scenario import load_scenario
-    from humads_pin.study.store import load_study, write_study
+    from humads_pin.experiments.study import run_study
+    from humads_pin.scenario.scenario import load_scenario
+    from humads_pin.store.study import load_study, write_study
 
     base = tmp_path / "short.toml"
     base.write_text("[timing]\nsettle_s = 0.5\nanalysis_s = 1.0\n[ads]\ntorque_limit_nm = 4.0\n")

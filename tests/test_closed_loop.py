@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from humads_pin.driver.controller import TENSE
-from humads_pin.study.closed_loop import simulate
-from humads_pin.study.conditions import CONDITIONS
-from humads_pin.study.metrics import compute_metrics
+from humads_pin.analysis.metrics import compute_metrics
+from humads_pin.blocks.controller import TENSE
+from humads_pin.scenario.conditions import CONDITIONS
+from humads_pin.sim.loop import simulate
 
 
 def test_deterministic(default_scenario, study):
@@ -43,7 +43,7 @@ def test_torque_balance_of_the_wheel(study):
     r = study[("conflict1", "tense")]
     s = r.signals
     dt = r.dt_s
-    from humads_pin.plant.dynamics import ArmWheelPlant, load_model
+    from humads_pin.blocks.plant import ArmWheelPlant, load_model
 
     j = ArmWheelPlant(load_model()).wheel_inertia_kgm2
     acc = np.diff(s["steering_angle"], 2) / dt**2  # central difference at samples 1..n-2

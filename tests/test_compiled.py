@@ -1,4 +1,4 @@
-"""The compiled core (humads_pin.plant.compiled) against the reference engine, step by step.
+"""The compiled core (humads_pin.blocks.compiled) against the reference engine, step by step.
 
 The first run of this file compiles the core (a few seconds, once per machine: numba's cache);
 after that it takes a few seconds.
@@ -12,12 +12,12 @@ import re
 
 import numpy as np
 import pytest
-
-from humads_pin.driver.controller import RELAXED, TENSE, MotionController
-from humads_pin.errors import InputError, SimulationError
 from humads_pin.plant import compiled
-from humads_pin.plant.compiled import CompiledCore
-from humads_pin.plant.dynamics import GRIP_SCHEMES, ArmWheelPlant
+
+from humads_pin.blocks.compiled import CompiledCore
+from humads_pin.blocks.controller import RELAXED, TENSE, MotionController
+from humads_pin.blocks.plant import GRIP_SCHEMES, ArmWheelPlant
+from humads_pin.core.errors import InputError, SimulationError
 
 TOL = 1e-9
 
@@ -173,8 +173,8 @@ def test_engines_agree_in_the_closed_loop(default_scenario):
     every signal (states, torques, forces) and every metric, both driver modes."""
     import dataclasses
 
-    from humads_pin.study.closed_loop import Models
-    from humads_pin.study.runner import run_one
+    from humads_pin.experiments.study import run_one
+    from humads_pin.sim.loop import Models
 
     models = Models(default_scenario)  # the same for both engines (engine is not in the key)
     ref_sc = dataclasses.replace(

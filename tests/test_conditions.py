@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from humads_pin.errors import InputError
-from humads_pin.study.conditions import CONDITIONS, STUDY_CONDITIONS, condition
-from humads_pin.study.scenario import Scenario
+from humads_pin.core.errors import InputError
+from humads_pin.scenario.conditions import CONDITIONS, STUDY_CONDITIONS, condition
+from humads_pin.scenario.scenario import Scenario
 
 
 def test_registry_matches_the_paper():

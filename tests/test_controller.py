@@ -6,9 +6,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from humads_pin.driver.controller import DRIVER_MODES, RELAXED, TENSE, MotionController, driver_mode
-from humads_pin.errors import InputError
-from humads_pin.plant.dynamics import ArmWheelPlant
+from humads_pin.blocks.controller import DRIVER_MODES, RELAXED, TENSE, MotionController, driver_mode
+from humads_pin.blocks.plant import ArmWheelPlant
+from humads_pin.core.errors import InputError
 
 
 def test_feedback_linearisation_identity(driver_model, posture_table):
@@ -45,7 +45,7 @@ def test_desired_rim_force_pushes_towards_reference(driver_model, posture_table)
 def test_driver_turns_free_wheel_to_the_reference(validation_model, validation_table, gains):
     """Closed loop on the free validation wheel: with q_d planned for delta_r = 0.1 rad the
     driver turns the wheel there; the hands first push it (T_hm > 0), later brake it."""
-    from humads_pin.plant.dynamics import FREE_COLUMN
+    from humads_pin.blocks.plant import FREE_COLUMN
 
     plant = ArmWheelPlant(validation_model, column=FREE_COLUMN)
     plant.set_state(np.r_[validation_table.q_nominal, 0.0])
@@ -63,7 +63,7 @@ def test_driver_turns_free_wheel_to_the_reference(validation_model, validation_t
 def test_tense_force_loop_pulls_towards_the_reference(validation_model, validation_table):
     """Posture held at zero, reference at 0.1 rad: only the force loop (eq. 6) wants to turn,
     so the tense wheel settles strictly between; the relaxed wheel does not move."""
-    from humads_pin.plant.dynamics import FREE_COLUMN
+    from humads_pin.blocks.plant import FREE_COLUMN
 
     final = {}
     for gains in (RELAXED, TENSE):

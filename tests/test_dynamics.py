@@ -6,13 +6,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from humads_pin.errors import InputError
-from humads_pin.plant.dynamics import (
+from humads_pin.blocks.plant import (
     ArmWheelPlant,
     ColumnParams,
     GripParams,
     check_dt,
 )
+from humads_pin.core.errors import InputError
 
 RNG = np.random.default_rng(7)
 
@@ -168,8 +168,8 @@ def test_bad_grip_rejected():
 def test_divergence_stops_with_time_and_signal(validation_model, validation_table):
     """An explicit grip on the almost massless wheel at 1 ms is unstable (damping rate ~7000 1/s):
     the run must stop with an error naming the time and the joint, not write garbage."""
-    from humads_pin.errors import SimulationError
-    from humads_pin.plant.dynamics import FREE_COLUMN
+    from humads_pin.blocks.plant import FREE_COLUMN
+    from humads_pin.core.errors import SimulationError
 
     plant = ArmWheelPlant(validation_model, column=FREE_COLUMN, grip_scheme="explicit")
     plant.set_state(np.r_[validation_table.q_nominal, 0.01])

@@ -75,8 +75,8 @@ def test_resource_and_stability_bounds_are_bad_input(tmp_path, monkeypatch):
 
 
 def test_a_path_too_long_is_bad_input(tmp_path):
-    from humads_pin.errors import InputError
-    from humads_pin.vehicle.road import Straight, build_path
+    from humads_pin.blocks.road import Straight, build_path
+    from humads_pin.core.errors import InputError
 
     with pytest.raises(InputError, match="path length 1e\\+12 m is invalid"):
         build_path([Straight(1e12)], speed=20.0)
@@ -128,7 +128,7 @@ def test_an_interrupt_python_swallowed_still_ends_the_command():
     """A KeyboardInterrupt raised in a callback Python ignores (a finaliser) must still stop
     the command when its block ends (cli.common.sigterm_as_interrupt)."""
     from humads_pin.cli import common
-    from humads_pin.io import stop
+    from humads_pin.core import stop
 
     # The interpreter drops a KeyboardInterrupt raised inside a weakref callback: suppress it.
     raised = pytest.raises(KeyboardInterrupt)

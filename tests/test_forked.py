@@ -1,4 +1,4 @@
-"""Forked helpers (humads_pin.io.forked): work split over children, redone when a child
+"""Forked helpers (humads_pin.core.forked): work split over children, redone when a child
 fails, serial beside other threads, and no child outliving an interrupted call."""
 
 from __future__ import annotations
@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from humads_pin.io import forked
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux")
@@ -216,7 +215,7 @@ def test_an_interrupt_at_any_moment_leaves_no_child():
 
     import psutil
 
-    from humads_pin.io import stop
+    from humads_pin.core import stop
 
     armed = [False]
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from humads_pin.study.impedance import (
+from humads_pin.experiments.impedance import (
     ArmImpedance,
     DisturbanceParams,
     fit_impedance,
@@ -18,7 +18,7 @@ from humads_pin.study.impedance import (
 
 @pytest.fixture(scope="module")
 def results(validation_model, validation_table):
-    from humads_pin.plant.dynamics import FREE_COLUMN, ArmWheelPlant
+    from humads_pin.blocks.plant import FREE_COLUMN, ArmWheelPlant
 
     plant = ArmWheelPlant(validation_model, column=FREE_COLUMN)
     spec = load_validation_spec()
@@ -92,7 +92,7 @@ def test_fit_matches_operational_space_prediction(results, validation_model, val
     """Rigid grips + feedback-linearised PD predict the wheel impedance from Pinocchio alone:
     J_refl = sum_hands r^2 t^T Lambda t (Lambda = (J M^-1 J^T)^-1, the hand's operational-space
     inertia), K = K_P J_refl, B = K_D J_refl. The fit must agree, the grips being stiff."""
-    from humads_pin.plant.dynamics import FREE_COLUMN, ArmWheelPlant
+    from humads_pin.blocks.plant import FREE_COLUMN, ArmWheelPlant
 
     plant = ArmWheelPlant(validation_model, column=FREE_COLUMN)
     plant.set_state(np.r_[validation_table.q_nominal, 0.0])
@@ -111,9 +111,9 @@ def test_fit_matches_operational_space_prediction(results, validation_model, val
 
 def test_compiled_hold_matches_the_reference(validation_model, validation_table):
     """The validation's hold runs on the compiled core by default: same response to 1e-9."""
-    from humads_pin.driver.controller import TENSE
-    from humads_pin.plant.dynamics import FREE_COLUMN, ArmWheelPlant
-    from humads_pin.study.impedance import simulate_hold
+    from humads_pin.blocks.controller import TENSE
+    from humads_pin.blocks.plant import FREE_COLUMN, ArmWheelPlant
+    from humads_pin.experiments.impedance import simulate_hold
 
     rng = np.random.default_rng(11)
     torque = np.convolve(rng.normal(size=3000), np.ones(50) / 50, mode="same")

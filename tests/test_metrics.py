@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from humads_pin.study.metrics import compute_metrics, descending_ranks
-from humads_pin.study.result import SIGNALS, RunResult
-from humads_pin.study.scenario import Scenario
+from humads_pin.analysis.metrics import compute_metrics, descending_ranks
+from humads_pin.scenario.scenario import Scenario
+from humads_pin.sim.result import SIGNALS, RunResult
 
 
 def _fake_run(dt=1e-3):

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from humads_pin.driver.planner import MarkerIK, PlannerParams
-from humads_pin.plant.dynamics import ArmWheelPlant
+from humads_pin.blocks.planner import MarkerIK, PlannerParams
+from humads_pin.blocks.plant import ArmWheelPlant
 
 
 def test_grid_and_interpolated_postures_put_hands_on_rim(driver_model, posture_table):
@@ -68,7 +68,7 @@ def test_nominal_posture_is_a_driving_posture(driver_model, posture_table):
 
 def test_soft_saturation_is_smooth_and_bounded():
     """Identity inside, never beyond the limit, C2: derivatives by finite differences."""
-    from humads_pin.driver.planner import soft_saturate
+    from humads_pin.blocks.planner import soft_saturate
 
     a, lim = 1.0, 1.4
     assert soft_saturate(0.5, 0.3, -0.2, a, lim) == (0.5, 0.3, -0.2)
@@ -105,8 +105,8 @@ def test_static_push_grows_up_to_the_reach(driver_model, posture_table):
     relaxed driver planning for delta_r pushes the rim harder as delta_r grows, past the error
     reach (60 deg) to 80 deg; a joint-space PD towards postures ~90 deg or more away from the
     current one pushes the wrong way, so the planner never plans that far ahead."""
-    from humads_pin.driver.controller import RELAXED, MotionController
-    from humads_pin.plant.dynamics import ColumnParams
+    from humads_pin.blocks.controller import RELAXED, MotionController
+    from humads_pin.blocks.plant import ColumnParams
 
     pushes = []
     for deg in (20.0, 40.0, math.degrees(posture_table.error_reach[1]), 80.0):

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from humads_pin.errors import InputError
-from humads_pin.sweep.population import (
+from humads_pin.core.errors import InputError
+from humads_pin.experiments.population import (
     BANDS_FIGURE,
     PERCENTILES_CSV,
     SENSITIVITY_CSV,
@@ -128,7 +128,7 @@ def test_bad_population_specs(tmp_path, kw, fragment):
 
 
 def test_population_runs_resumes_and_writes_bands(tmp_path, scheduler):
-    from humads_pin.sweep.store import PARTS_DIR
+    from humads_pin.store.sweep import PARTS_DIR
 
     p = _spec(tmp_path, n=4, method="lhs")
     out = tmp_path / "out"
@@ -148,7 +148,7 @@ def test_population_runs_resumes_and_writes_bands(tmp_path, scheduler):
 
 
 def test_bundled_example_plans_100_runs_and_gains_can_be_sampled(tmp_path, default_scenario):
-    from humads_pin.resources import data_dir
+    from humads_pin.core.resources import data_dir
 
     spec = load_population_spec(data_dir("scenarios") / "population_example.toml")
     runs = plan_population(spec, default_scenario)

@@ -7,15 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from humads_pin.driver.reasoning import (
+from humads_pin.blocks.reasoning import (
     ADS_CONFLICT_II_PARAMS,
     DelayLine,
     ReasoningParams,
     TaskReasoning,
 )
-from humads_pin.errors import InputError, SimulationError
-from humads_pin.study.reference import synthetic_overtake
-from humads_pin.vehicle.bicycle import Vehicle, VehicleParams, cruise_pedal_pct
+from humads_pin.blocks.reference import synthetic_overtake
+from humads_pin.blocks.vehicle import Vehicle, VehicleParams, cruise_pedal_pct
+from humads_pin.core.errors import InputError, SimulationError
 
 P = ReasoningParams()
 

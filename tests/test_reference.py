@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from humads_pin.errors import InputError
-from humads_pin.study.reference import (
+from humads_pin.blocks.reference import (
     ANALYSIS_END_S,
     SIM_START_S,
     SyntheticOvertakeParams,
@@ -15,6 +14,7 @@ from humads_pin.study.reference import (
     save_reference_csv,
     synthetic_overtake,
 )
+from humads_pin.core.errors import InputError
 
 P = SyntheticOvertakeParams()
 TRACE = synthetic_overtake(P)

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from humads_pin.study.metrics import NOT_PAPER_SCENARIO
-from humads_pin.study.plots import FIGURES
-from humads_pin.study.report import lateral_error_markdown, table3_markdown
-from humads_pin.study.store import write_study
+from humads_pin.analysis.metrics import NOT_PAPER_SCENARIO
+from humads_pin.analysis.report import lateral_error_markdown, table3_markdown
+from humads_pin.plots.study import FIGURES
+from humads_pin.store.study import write_study
 
 # One manual run (no ADS figure has a run), one ADS run of the other mode, the hands-off run
 # (no driver figure has a run): every way a figure can find nothing to show.
@@ -46,7 +46,7 @@ def test_every_figure_for_a_single_run(study, tmp_path, pair):
 
 
 def test_empty_panel_says_so(study):
-    from humads_pin.study.plots import NO_RUN, fig10_column_torque, fig13_workload
+    from humads_pin.plots.study import NO_RUN, fig10_column_torque, fig13_workload
 
     for fn in (fig10_column_torque, fig13_workload):
         fig = fn([study[("ads_only", "hands_off")]])
@@ -65,7 +65,7 @@ def test_paper_values_only_on_the_paper_scenario(study):
         assert "paper" not in text.split("\n")[0] or NOT_PAPER_SCENARIO in text
         assert NOT_PAPER_SCENARIO in text
     assert " / " not in table3_markdown(changed)
-    from humads_pin.study.plots import fig13_workload
+    from humads_pin.plots.study import fig13_workload
 
     fig = fig13_workload(changed)
     labels = [h.get_label() for ax in fig.axes for h in ax.get_lines()]
@@ -112,8 +112,8 @@ def test_report_on_a_damaged_study(study, tmp_path, how, fragment):
 
 def test_output_folder_in_use_is_refused(tmp_path):
     """One lock for every command writing a folder: a second writer gets one line."""
-    from humads_pin.errors import InputError
-    from humads_pin.io.outdir import output_folder
+    from humads_pin.core.errors import InputError
+    from humads_pin.store.outdir import output_folder
 
     with output_folder(tmp_path / "o") as out:
         (out / ".x.h5.tmp-1").write_text("left by a killed writer")
@@ -134,8 +134,8 @@ def test_reference_csv_hash_in_provenance_and_no_paper_column(tmp_path):
     import hashlib
     import json
 
+    from humads_pin.blocks.reference import save_reference_csv, synthetic_overtake
     from humads_pin.cli.overtake import main
-    from humads_pin.study.reference import save_reference_csv, synthetic_overtake
 
     csv = tmp_path / "ref.csv"
     save_reference_csv(synthetic_overtake(), csv)
@@ -150,7 +150,7 @@ def test_reference_csv_hash_in_provenance_and_no_paper_column(tmp_path):
 
 
 def test_sweep_axis_labels_name_words_and_units():
-    from humads_pin.sweep.store import pretty_label
+    from humads_pin.store.sweep import pretty_label
 
     assert pretty_label("ads.gain_nm_per_rad") == "ads gain [N m/rad]"
     assert pretty_label("peak_lateral_error_m") == "peak lateral error [m]"

@@ -9,10 +9,8 @@ import pytest
 from scipy.integrate import quad
 from scipy.special import fresnel
 
-from humads_pin.errors import InputError
-from humads_pin.vehicle.bicycle import Vehicle, VehicleParams, cruise_pedal_pct
-from humads_pin.vehicle.crosswind import CrosswindGust
-from humads_pin.vehicle.iso3888 import (
+from humads_pin.blocks.crosswind import CrosswindGust
+from humads_pin.blocks.iso3888 import (
     Footprint,
     Iso3888Params,
     LaneSupportLimits,
@@ -20,7 +18,7 @@ from humads_pin.vehicle.iso3888 import (
     lane_crossing_m,
     score_double_lane_change,
 )
-from humads_pin.vehicle.road import (
+from humads_pin.blocks.road import (
     Arc,
     Clothoid,
     SpeedProfile,
@@ -30,6 +28,8 @@ from humads_pin.vehicle.road import (
     path_from_points,
     predicted_deviation,
 )
+from humads_pin.blocks.vehicle import Vehicle, VehicleParams, cruise_pedal_pct
+from humads_pin.core.errors import InputError
 
 # ---------------------------------------------------------------------------------- paths
 

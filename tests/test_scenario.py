@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from humads_pin.errors import InputError
-from humads_pin.study.scenario import Scenario, load_scenario
+from humads_pin.core.errors import InputError
+from humads_pin.scenario.scenario import Scenario, load_scenario
 
 
 def test_bundled_scenario_equals_the_defaults():
@@ -48,7 +48,7 @@ def test_missing_file(tmp_path):
 
 
 def test_reference_csv_relative_to_scenario(tmp_path):
-    from humads_pin.study.reference import save_reference_csv, synthetic_overtake
+    from humads_pin.blocks.reference import save_reference_csv, synthetic_overtake
 
     save_reference_csv(synthetic_overtake(), tmp_path / "trace.csv")
     (tmp_path / "s.toml").write_text('reference_csv = "trace.csv"\n')

@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from humads_pin.ads.protocol import AdsObservation, make_assist
-from humads_pin.ads.yielding import YieldingAds
-from humads_pin.driver.reasoning import ReasoningParams, TaskReasoning
-from humads_pin.errors import InputError
-from humads_pin.study.road_reference import RoadParams, RoadReference
-from humads_pin.study.scenario import load_scenario
-from humads_pin.vehicle.bicycle import VehicleParams
-from humads_pin.vehicle.road import Arc, Straight
+from humads_pin.blocks.ads.protocol import AdsObservation, make_assist
+from humads_pin.blocks.ads.yielding import YieldingAds
+from humads_pin.blocks.reasoning import ReasoningParams, TaskReasoning
+from humads_pin.blocks.road import Arc, Straight
+from humads_pin.blocks.road_reference import RoadParams, RoadReference
+from humads_pin.blocks.vehicle import VehicleParams
+from humads_pin.core.errors import InputError
+from humads_pin.scenario.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -161,9 +161,9 @@ def test_bad_speed_is_exit_2_and_nothing_written(tmp_path):
     "although its margins are worse; 3 cones per line (ESTIMATE) are too coarse a count",
 )
 def test_dlc_tense_driver_faster_entry_never_hits_fewer_cones():
-    from humads_pin.study.closed_loop import Models
-    from humads_pin.study.runner import run
-    from humads_pin.study.score import score_run
+    from humads_pin.analysis.score import score_run
+    from humads_pin.experiments.study import run
+    from humads_pin.sim.loop import Models
 
     sc = load_scenario("iso3888_1")
     models = Models(sc)
@@ -178,10 +178,10 @@ def test_dlc_tense_driver_faster_entry_never_hits_fewer_cones():
 def test_distracted_driver_drifts_at_the_set_rate_and_the_assist_stops_it():
     """Manual: the frozen driver holds the wheel straight, so the car keeps its heading and the
     lateral error grows as drift x time (straight road). Assisted: the departure is stopped."""
-    from humads_pin.study.closed_loop import Models
-    from humads_pin.study.metrics import lateral_error_m
-    from humads_pin.study.runner import run
-    from humads_pin.study.score import score_run
+    from humads_pin.analysis.metrics import lateral_error_m
+    from humads_pin.analysis.score import score_run
+    from humads_pin.experiments.study import run
+    from humads_pin.sim.loop import Models
 
     sc = load_scenario("lane_departure")
     models = Models(sc)
@@ -191,7 +191,7 @@ def test_distracted_driver_drifts_at_the_set_rate_and_the_assist_stops_it():
     i = np.searchsorted(t, 5.0)
     assert e[i] == pytest.approx(sc.road.drift_mps * t[i], rel=0.05)
     assert not score_run(manual)["passed"]
-    from humads_pin.study.score import score_metrics
+    from humads_pin.analysis.score import score_metrics
 
     flat = score_metrics(manual)  # what a sweep table gets
     assert flat["score_passed"] is False and flat["score_max_tyre_crossing_m"] > 0.3
@@ -203,8 +203,8 @@ def test_distracted_driver_drifts_at_the_set_rate_and_the_assist_stops_it():
 def test_gust_pushes_the_car_the_way_the_force_acts():
     """A straight road, a constant-heading manual driver absent (hands off, the ADS drives):
     a rightward gust gives a rightward (negative) peak Frenet error."""
-    from humads_pin.study.metrics import lateral_error_m
-    from humads_pin.study.runner import run
+    from humads_pin.analysis.metrics import lateral_error_m
+    from humads_pin.experiments.study import run
 
     sc = load_scenario("curve_crosswind")
     road = dataclasses.replace(sc.road, segments=(Straight(600.0),))
@@ -214,7 +214,7 @@ def test_gust_pushes_the_car_the_way_the_force_acts():
 
 
 def test_sweep_accepts_a_road_scenario(tmp_path):
-    from humads_pin.sweep.spec import base_scenario, load_sweep_spec, plan
+    from humads_pin.scenario.sweep_spec import base_scenario, load_sweep_spec, plan
 
     shutil.copy(ROOT / "scenarios" / "iso3888_1.toml", tmp_path / "dlc.toml")
     spec = tmp_path / "s.toml"
@@ -278,7 +278,7 @@ def test_yielding_assist_rejects_bad_parameters():
 
 def test_speed_profile_is_tracked_by_eq1_along_the_path(tmp_path):
     """eq. 1's virtual lead runs along the path at v(s): the car follows a speed step."""
-    from humads_pin.study.runner import run
+    from humads_pin.experiments.study import run
 
     toml = tmp_path / "ramp.toml"
     toml.write_text(

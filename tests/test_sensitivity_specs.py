@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from humads_pin.errors import InputError
-from humads_pin.resources import data_dir
-from humads_pin.study.reference import SyntheticOvertakeParams, synthetic_overtake
+from humads_pin.blocks.reference import SyntheticOvertakeParams, synthetic_overtake
+from humads_pin.core.errors import InputError
+from humads_pin.core.resources import data_dir
 
 
 @pytest.mark.parametrize(
@@ -42,7 +42,7 @@ def test_default_shape_is_minimum_jerk_and_bad_shape_is_one_line():
     ("name", "n_runs"), [("sweep_relaxed_stiffness", 20), ("sweep_reference_shape", 16)]
 )
 def test_bundled_sensitivity_specs_plan(name, n_runs):
-    from humads_pin.sweep.spec import base_scenario, load_sweep_spec, plan
+    from humads_pin.scenario.sweep_spec import base_scenario, load_sweep_spec, plan
 
     spec = load_sweep_spec(data_dir("scenarios") / f"{name}.toml")
     runs = plan(spec, base_scenario(spec))
@@ -51,7 +51,7 @@ def test_bundled_sensitivity_specs_plan(name, n_runs):
 
 def test_stiffer_relaxed_modes_keep_the_damping_ratio():
     """relaxed_stiffness.toml: K_P x s, K_D x sqrt(s): zeta = K_D / (2 sqrt(K_P)) as Table I."""
-    from humads_pin.study.scenario import load_scenario
+    from humads_pin.scenario.scenario import load_scenario
 
     sc = load_scenario(data_dir("scenarios") / "relaxed_stiffness.toml")
     base = sc.modes["relaxed"]

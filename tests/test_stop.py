@@ -1,11 +1,11 @@
-"""A requested stop (humads_pin.io.stop): recorded always, raised at once outside a deferred
+"""A requested stop (humads_pin.core.stop): recorded always, raised at once outside a deferred
 block, at the block's end inside one, and checked between runs."""
 
 from __future__ import annotations
 
 import pytest
 
-from humads_pin.io import stop
+from humads_pin.core import stop
 
 
 @pytest.fixture(autouse=True)

@@ -15,8 +15,8 @@ import h5py
 import numpy as np
 import pytest
 
-from humads_pin.errors import InputError
-from humads_pin.sweep.spec import (
+from humads_pin.core.errors import InputError
+from humads_pin.scenario.sweep_spec import (
     canonical_hash,
     load_sweep_spec,
     plan,
@@ -37,7 +37,7 @@ def _spec(tmp_path: Path, body: str, base: str = SHORT_BASE, name: str = "spec.t
 
 
 def _plan(path: Path):
-    from humads_pin.sweep.spec import base_scenario
+    from humads_pin.scenario.sweep_spec import base_scenario
 
     spec = load_sweep_spec(path)
     return spec, plan(spec, base_scenario(spec))
@@ -89,7 +89,7 @@ def test_lhs_and_random_samples(tmp_path):
 
 
 def test_invalid_combination_is_a_failed_run_not_a_spec_error(tmp_path, monkeypatch):
-    import humads_pin.sweep.spec as ss
+    import humads_pin.scenario.sweep_spec as ss
 
     real = ss.build_scenario
 
@@ -113,7 +113,7 @@ def test_invalid_combination_is_a_failed_run_not_a_spec_error(tmp_path, monkeypa
 
 
 def test_worker_reuses_models_and_reports_failures_as_data(tmp_path):
-    import humads_pin.sweep.runner as sw
+    import humads_pin.experiments.sweep as sw
 
     _, runs = _plan(
         _spec(
@@ -149,7 +149,7 @@ def _groups(h5: Path) -> dict[str, dict]:
 
 
 def test_sweep_records_failures_and_retries_only_them(tmp_path, scheduler):
-    from humads_pin.sweep.runner import run_sweep
+    from humads_pin.experiments.sweep import run_sweep
 
     # timing.analysis_s = 60 overruns the 40 s reference: those runs fail, the rest go on.
     p = _spec(
@@ -185,7 +185,7 @@ def test_sweep_records_failures_and_retries_only_them(tmp_path, scheduler):
 
 
 def test_resume_runs_only_missing(tmp_path, scheduler):
-    from humads_pin.sweep.runner import run_sweep
+    from humads_pin.experiments.sweep import run_sweep
 
     p = _spec(
         tmp_path,
@@ -229,7 +229,7 @@ def _ctrl_c_after_first_part(p: Path, out: Path, *extra: str) -> tuple[subproces
 
 def test_ctrl_c_keeps_completed_runs_then_resume_completes(tmp_path, scheduler):
     """SIGINT to the whole process group, like Ctrl-C in a terminal; default local cluster."""
-    from humads_pin.sweep.runner import run_sweep
+    from humads_pin.experiments.sweep import run_sweep
 
     base = SHORT_BASE.replace("analysis_s = 1.0", "analysis_s = 12.0")
     p = _spec(
@@ -255,8 +255,8 @@ def test_ctrl_c_keeps_completed_runs_then_resume_completes(tmp_path, scheduler):
 def test_divergence_bound_on_a_logged_trajectory():
     """The plant's bound over a log: NaN in an angle or a joint speed >= 100 rad/s diverges; a
     quiet trajectory does not (the sweep's check, one mechanism with the plant's)."""
-    from humads_pin.errors import SimulationError
-    from humads_pin.plant.dynamics import check_trajectory
+    from humads_pin.blocks.plant import check_trajectory
+    from humads_pin.core.errors import SimulationError
 
     t = np.arange(10) * 0.005
     check_trajectory(t, {"steering_angle": np.sin(t), "joints": np.zeros((10, 8))})
@@ -272,7 +272,7 @@ def test_divergence_bound_on_a_logged_trajectory():
 def test_diverged_hands_off_run_is_a_failed_sweep_run(tmp_path, scheduler):
     """An ADS with a huge gain and limit, hands off: the run diverges (plant bound) and the
     sweep records it as failed with one line; the sane run is ok."""
-    from humads_pin.sweep.runner import run_sweep
+    from humads_pin.experiments.sweep import run_sweep
 
     p = _spec(
         tmp_path,
@@ -291,7 +291,7 @@ def test_diverged_hands_off_run_is_a_failed_sweep_run(tmp_path, scheduler):
 def test_damaged_part_is_rerun(tmp_path, scheduler):
     """Bytes overwritten inside a dataset of a part file: the part no longer counts as done
     (its checksum fails), the run is re-run and its signals read back."""
-    from humads_pin.sweep.runner import run_sweep
+    from humads_pin.experiments.sweep import run_sweep
 
     p = _spec(
         tmp_path,
@@ -339,7 +339,7 @@ def _workers(h5: Path) -> list[str]:
 def test_short_sweep_runs_here_and_equals_dask(tmp_path, scheduler, monkeypatch):
     """Without --workers/--scheduler a short sweep never starts Dask; its results are the
     Dask path's, bit for bit."""
-    import humads_pin.sweep.runner as sw
+    import humads_pin.experiments.sweep as sw
 
     p = _spec(tmp_path, _FOUR_RUNS)
 
@@ -384,7 +384,7 @@ class Crash:
 def test_a_plug_in_that_kills_its_process_fails_its_run_only(tmp_path):
     """A segfault or os._exit in an assist takes its own run down, named in one line; the
     other runs finish, and a resume retries only the two that died."""
-    import humads_pin.sweep.runner as sw
+    import humads_pin.experiments.sweep as sw
 
     (tmp_path / "crash.py").write_text(_CRASHING_ASSIST)
     base = SHORT_BASE + '[ads]\ncontroller = "crash.py:Crash"\n'
@@ -413,7 +413,7 @@ def test_projected_long_sweep_hands_the_rest_to_dask(tmp_path, scheduler, monkey
     """Once the runs left are projected to outlast Dask's start-up, they go to Dask."""
     import contextlib
 
-    import humads_pin.sweep.runner as sw
+    import humads_pin.experiments.sweep as sw
 
     calls = []
     real = sw.dask_client
@@ -439,7 +439,7 @@ def test_projected_long_sweep_hands_the_rest_to_dask(tmp_path, scheduler, monkey
 def test_ctrl_c_on_the_local_path_keeps_runs_and_leaves_no_process(tmp_path):
     """SIGINT to the process group while forked workers run: exit 130, the finished runs
     saved, every process of the group gone, and a resume completes."""
-    from humads_pin.sweep.runner import run_sweep
+    from humads_pin.experiments.sweep import run_sweep
 
     base = (
         "[timing]\nsettle_s = 0.5\nanalysis_s = 12.0\n"
@@ -477,13 +477,13 @@ def test_ctrl_c_on_the_local_path_keeps_runs_and_leaves_no_process(tmp_path):
 
 
 def _fake_records(runs, metrics):
-    from humads_pin.sweep.store import RunRecord
+    from humads_pin.store.sweep import RunRecord
 
     return {r.run_id: RunRecord(r.run_id, "ok", "", metrics(r)) for r in runs}
 
 
 def test_plotted_metrics_leave_out_what_does_not_vary():
-    from humads_pin.sweep.store import RunRecord, plotted_metrics
+    from humads_pin.store.sweep import RunRecord, plotted_metrics
 
     nan = float("nan")
     recs = [
@@ -583,8 +583,8 @@ def test_a_closed_stdout_does_not_stop_the_sweep(tmp_path):
 def test_a_swallowed_interrupt_stops_the_sweep_at_the_next_run(tmp_path):
     """A Ctrl-C that Python ignored (raised inside a finaliser) is recorded in io.stop; the
     sweep stops before its next run, with the combined file written."""
-    from humads_pin.io import stop
-    from humads_pin.sweep.runner import run_sweep
+    from humads_pin.core import stop
+    from humads_pin.experiments.sweep import run_sweep
 
     p = _spec(tmp_path, _FOUR_RUNS)
     stop.REQUESTED.set()

@@ -5,8 +5,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from humads_pin.study.metrics import PAPER_TABLE3_RANKS, TABLE3_ROWS
-from humads_pin.study.report import MODES, table3_markdown, table3_spearman
+from humads_pin.analysis.metrics import PAPER_TABLE3_RANKS, TABLE3_ROWS
+from humads_pin.analysis.report import MODES, table3_markdown, table3_spearman
 
 COLS = [(c, m) for c in ("mc", "no_conflict", "conflict1", "conflict2") for m in MODES]
 

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from humads_pin.errors import InputError, SimulationError
-from humads_pin.vehicle.bicycle import (
+from humads_pin.blocks.vehicle import (
     CAMRY_2004,
     G_MPS2,
     STATE_NAMES,
@@ -23,6 +22,7 @@ from humads_pin.vehicle.bicycle import (
     steady_state_yaw_rate_gain,
     understeer_gradient,
 )
+from humads_pin.core.errors import InputError, SimulationError
 
 P = VehicleParams()
 

@@ -10,13 +10,13 @@ from pathlib import Path
 
 import click
 
-from humads_pin import __version__
 from humads_pin.cli.common import OUT_DIR, HumadsCommand, HumadsGroup, run
 from humads_pin.cli.overtake import main as overtake_cmd
 from humads_pin.cli.population import main as population_cmd
 from humads_pin.cli.scenarios import run_cmd, scenarios_cmd
 from humads_pin.cli.sweep import main as sweep_cmd
 from humads_pin.cli.validate_impedance import main as validate_cmd
+from humads_pin.core.resources import VERSION as __version__
 
 
 @click.group(name="humads", cls=HumadsGroup, invoke_without_command=True)
@@ -41,9 +41,9 @@ def group(ctx: click.Context) -> None:
 def report_cmd(study: Path, out_dir: Path | None, no_figures: bool) -> None:
     """Redraw the figures, Table III and the peak table from an overtake.h5 (or its folder),
     without simulating."""
-    from humads_pin.io.outdir import output_folder
-    from humads_pin.study.report import lateral_error_markdown, write_report
-    from humads_pin.study.store import load_study
+    from humads_pin.analysis.report import lateral_error_markdown, write_report
+    from humads_pin.store.outdir import output_folder
+    from humads_pin.store.study import load_study
 
     runs = load_study(study)  # every signal read and checked before any output
     base = study if study.is_dir() else study.parent
@@ -64,9 +64,9 @@ def report_cmd(study: Path, out_dir: Path | None, no_figures: bool) -> None:
     "regenerates the committed files).",
 )
 def urdf_cmd(out_dir: Path) -> None:
-    """Generate the URDFs from the anthropometry in humads_pin/plant/body.py."""
-    from humads_pin.io.outdir import output_folder
-    from humads_pin.plant.body import write_urdfs
+    """Generate the URDFs from the anthropometry in humads_pin/blocks/body.py."""
+    from humads_pin.blocks.body import write_urdfs
+    from humads_pin.store.outdir import output_folder
 
     with output_folder(out_dir) as out:
         for p in write_urdfs(out):

@@ -1,7 +1,7 @@
 """Shared command-line plumbing: one-line errors with exit codes, JSON output, signals.
 
 Every humads command is a :class:`HumadsCommand` (the group a :class:`HumadsGroup`): its
-``main`` turns click usage errors and :class:`~humads_pin.errors.HumadsError` into one line on
+``main`` turns click usage errors and :class:`~humads_pin.core.errors.HumadsError` into one line on
 stderr and an exit code, so ``python -m``, the console script and ``click.testing.CliRunner``
 all see the same lines. Exit codes: 0 success, 2 bad input, 3 simulation error, 130 interrupted
 (Ctrl-C or SIGTERM).
@@ -22,10 +22,10 @@ from typing import Any
 
 import click
 
-from humads_pin.errors import HumadsError
-from humads_pin.io import stop
-from humads_pin.io.config import MAX_LINE, shorten
-from humads_pin.io.forked import flush_std
+from humads_pin.core import stop
+from humads_pin.core.config import MAX_LINE, shorten
+from humads_pin.core.errors import HumadsError
+from humads_pin.core.forked import flush_std
 
 
 def _line(text: str) -> str:

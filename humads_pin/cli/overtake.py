@@ -9,21 +9,21 @@ from pathlib import Path
 import click
 
 from humads_pin.cli.common import OUT_DIR, HumadsCommand, dump_json, run, sigterm_as_interrupt
-from humads_pin.errors import InputError
-from humads_pin.io.forked import flush_std
-from humads_pin.io.outdir import output_folder
-from humads_pin.study.closed_loop import Models
-from humads_pin.study.conditions import CONDITIONS, STUDY_CONDITIONS
-from humads_pin.study.result import RunResult
-from humads_pin.study.runner import (
+from humads_pin.core.errors import InputError
+from humads_pin.core.forked import flush_std
+from humads_pin.experiments.study import (
     check_scenario,
     plan_runs,
     resolve_modes,
     run_study,
     run_summary,
 )
-from humads_pin.study.scenario import check_run_memory, load_scenario
-from humads_pin.study.store import write_study
+from humads_pin.scenario.conditions import CONDITIONS, STUDY_CONDITIONS
+from humads_pin.scenario.scenario import check_run_memory, load_scenario
+from humads_pin.sim.loop import Models
+from humads_pin.sim.result import RunResult
+from humads_pin.store.outdir import output_folder
+from humads_pin.store.study import write_study
 
 CONDITION_CHOICES = (*CONDITIONS, "all")
 
@@ -120,7 +120,7 @@ def main(
         results = _run(sc, pairs, models, out, workers, quiet)
         written = write_study(results, out, figures=True) if out is not None else []
     if as_json:
-        from humads_pin.study.report import table3_spearman
+        from humads_pin.analysis.report import table3_spearman
 
         summary = {"runs": [run_summary(r) for r in results], "files": [str(p) for p in written]}
         rho = table3_spearman(results)
@@ -128,7 +128,7 @@ def main(
             summary["table3_spearman_rho"] = rho
         click.echo(dump_json(summary))
     else:
-        from humads_pin.study.report import lateral_error_markdown
+        from humads_pin.analysis.report import lateral_error_markdown
 
         click.echo(lateral_error_markdown(results))
         for p in written:

@@ -37,7 +37,7 @@ def main(
     quiet: bool,
 ) -> None:
     """Sample drivers (body, impedance, delays) and run them over conditions and modes."""
-    from humads_pin.sweep.population import run_population
+    from humads_pin.experiments.population import run_population
 
     out = out_dir if out_dir is not None else Path(f"population_{spec_path.stem}")
     with sigterm_as_interrupt():

@@ -10,9 +10,9 @@ from typing import Any
 import click
 
 from humads_pin.cli.common import OUT_DIR, HumadsCommand, dump_json, sigterm_as_interrupt
-from humads_pin.errors import InputError
-from humads_pin.io.forked import flush_std
-from humads_pin.study.conditions import CONDITION_ALIASES, CONDITIONS
+from humads_pin.core.errors import InputError
+from humads_pin.core.forked import flush_std
+from humads_pin.scenario.conditions import CONDITION_ALIASES, CONDITIONS
 
 RUN_FILE = "run.h5"
 
@@ -20,7 +20,7 @@ RUN_FILE = "run.h5"
 @click.command(name="scenarios", cls=HumadsCommand)
 def scenarios_cmd() -> None:
     """List the bundled scenarios, one line each: name, score kind, description."""
-    from humads_pin.study.scenario import bundled_scenarios, load_scenario
+    from humads_pin.scenario.scenario import bundled_scenarios, load_scenario
 
     for name, path in bundled_scenarios().items():
         sc = load_scenario(path)
@@ -76,11 +76,11 @@ def run_cmd(
     out_dir: Path | None,
 ) -> None:
     """Run one scenario (a bundled name or a TOML file) and score it pass/fail."""
-    from humads_pin.io.outdir import output_folder
-    from humads_pin.study.closed_loop import Models
-    from humads_pin.study.runner import check_scenario, resolve_modes, run_one, run_summary
-    from humads_pin.study.scenario import check_run_memory, load_scenario
-    from humads_pin.study.score import score_run
+    from humads_pin.analysis.score import score_run
+    from humads_pin.experiments.study import check_scenario, resolve_modes, run_one, run_summary
+    from humads_pin.scenario.scenario import check_run_memory, load_scenario
+    from humads_pin.sim.loop import Models
+    from humads_pin.store.outdir import output_folder
 
     sc = load_scenario(scenario)
     if assist is not None:
@@ -140,10 +140,10 @@ def _write(results, scores, out: Path) -> list[Path]:
     the figures."""
     import json
 
-    from humads_pin.io.hdf5 import Signal, save_figure, write_hdf5
-    from humads_pin.study.metrics import lateral_error_m
-    from humads_pin.study.scenario_plots import SCENARIO_FIGURES
-    from humads_pin.study.store import run_group, run_key
+    from humads_pin.analysis.metrics import lateral_error_m
+    from humads_pin.plots.scenario import SCENARIO_FIGURES
+    from humads_pin.store.hdf5 import Signal, save_figure, write_hdf5
+    from humads_pin.store.study import run_group, run_key
 
     sc = results[0].scenario
     every = sc.simulation.log_every

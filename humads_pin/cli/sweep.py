@@ -13,8 +13,8 @@ from humads_pin.cli.common import (
     dump_json,
     sigterm_as_interrupt,
 )
-from humads_pin.sweep.runner import dry_run as plan_listing
-from humads_pin.sweep.runner import run_sweep
+from humads_pin.experiments.sweep import dry_run as plan_listing
+from humads_pin.experiments.sweep import run_sweep
 
 
 @click.command(name="sweep", cls=HumadsCommand)

@@ -7,18 +7,18 @@ from pathlib import Path
 
 import click
 
+from humads_pin.blocks.controller import DRIVER_MODES
+from humads_pin.blocks.plant import DEFAULT_DT_S, check_dt
 from humads_pin.cli.common import OUT_DIR, HumadsCommand, dump_json, run, sigterm_as_interrupt
-from humads_pin.driver.controller import DRIVER_MODES
-from humads_pin.errors import InputError
-from humads_pin.io.outdir import output_folder
-from humads_pin.plant.dynamics import DEFAULT_DT_S, check_dt
-from humads_pin.study.impedance import (
+from humads_pin.core.errors import InputError
+from humads_pin.experiments.impedance import (
     load_validation_spec,
     table,
     validate,
     validation_plant,
     write_outputs,
 )
+from humads_pin.store.outdir import output_folder
 
 MODE_CHOICES = (*DRIVER_MODES, "both")
 

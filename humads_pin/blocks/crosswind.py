@@ -1,0 +1,66 @@
+"""A crosswind gust as an external lateral force and yaw moment on the bicycle model.
+
+The gust acts over a stretch of road (as a wind generator or a gap between buildings does): zero
+before ``start_m``, full ``lateral_force_n`` / ``yaw_moment_nm`` over the plateau, zero after
+``start_m + length_m``, with raised-cosine (C1) ramps of ``ramp_m`` at both edges; the ramp stands
+in for the vehicle entering the wind gradually (ESTIMATE). Feed it to
+:meth:`humads_pin.blocks.vehicle.Vehicle.step` with the distance travelled.
+
+Magnitudes are ESTIMATE (ISO 12021 fixes a wind-generator test but its text was not available):
+quasi-steady aerodynamics ``F = 0.5 rho c_y(tau) A v_r^2`` for a car at 100 km/h in a 20 m/s
+crosswind (relative wind v_r ~ 34 m/s at tau ~ 36 deg, c_y ~ 0.4, A ~ 2.2 m^2) gives ~600 N; with
+the centre of pressure ~0.4 m ahead of the CG the yaw moment is ~ +240 N m (turning the nose away
+from the wind, i.e. with the sign of the force).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from humads_pin.core.errors import InputError, check_positive
+
+
+@dataclass(frozen=True)
+class CrosswindGust:
+    """A gust over a stretch of road.
+
+    Attributes:
+        start_m: Distance travelled [m] where the ramp-up starts.
+        length_m: Total length [m] of the gust, ramps included (>= 2 ramp_m).
+        lateral_force_n: Plateau lateral force [N], left positive (wind from the right).
+        yaw_moment_nm: Plateau yaw moment [N m], counter-clockwise positive.
+        ramp_m: Length [m] of each raised-cosine ramp (0 = sharp edges).
+    """
+
+    start_m: float = 50.0  # ESTIMATE: after a settling stretch
+    length_m: float = 20.0  # ESTIMATE: a wind-generator / gap length of ~20 m
+    lateral_force_n: float = 600.0  # ESTIMATE, see the module docstring
+    yaw_moment_nm: float = 240.0  # ESTIMATE: 600 N x ~0.4 m centre of pressure ahead of the CG
+    ramp_m: float = 2.0  # ESTIMATE: about half a car length
+
+    def __post_init__(self) -> None:
+        for name in ("start_m", "lateral_force_n", "yaw_moment_nm"):
+            if not math.isfinite(getattr(self, name)):
+                raise InputError(f"{name}={getattr(self, name)!r} is invalid: allowed are finite")
+        check_positive("length_m", self.length_m)
+        check_positive("ramp_m", self.ramp_m, allow_zero=True)
+        if 2.0 * self.ramp_m > self.length_m:
+            raise InputError(
+                f"ramp_m={self.ramp_m!r} is invalid: allowed values are <= length_m / 2"
+            )
+
+    def envelope(self, distance_m: float) -> float:
+        """Fraction (0..1) of the plateau load at ``distance_m`` [m] travelled."""
+        u = distance_m - self.start_m
+        if u <= 0.0 or u >= self.length_m:
+            return 0.0
+        edge = min(u, self.length_m - u)
+        if edge >= self.ramp_m:
+            return 1.0
+        return 0.5 - 0.5 * math.cos(math.pi * edge / self.ramp_m)
+
+    def loads(self, distance_m: float) -> tuple[float, float]:
+        """(lateral force [N], yaw moment [N m]) at ``distance_m`` [m] travelled."""
+        e = self.envelope(distance_m)
+        return e * self.lateral_force_n, e * self.yaw_moment_nm

@@ -1,0 +1,374 @@
+"""Human motion planner (paper section II.B): desired joint angles from a steering angle.
+
+Weighted least-squares inverse kinematics on virtual markers, as OpenSim's IK does in HuMADS:
+hand markers (high weight) on the rim grip points at the reference steering angle, elbow markers
+(low weight) at their nominal driving positions to keep a natural posture. Shoulder markers of
+the paper add nothing here because our shoulder centres are fixed to the thorax.
+
+Solving IK every control step is slow and unnecessary: q_d depends on the steering angle only, so
+:class:`PostureTable` solves it once on a grid and interpolates with cubic splines, giving
+q_d(delta), dq_d/d delta and d2q_d/d delta2, hence q_d_dot and q_d_ddot by the chain rule.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from scipy.interpolate import CubicSpline
+
+from humads_pin.blocks.body import ELBOW_FRAMES, HAND_FRAMES, RIM_FRAMES
+from humads_pin.blocks.plant import ArmWheelPlant
+from humads_pin.core.errors import InputError, SimulationError
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Virtual-marker weights and the posture grid.
+
+    Weights are ESTIMATE: the paper's Fig. 3 values are not legible in the source; we follow its
+    heuristic (extremities weighted far above the posture markers).
+    """
+
+    hand_weight: float = 1000.0
+    elbow_weight: float = 1.0
+    #: Elbow "hint" used once to pick the nominal swivel: below and outside the shoulder-grip
+    #: line, as a relaxed driver lets the elbows hang [m], thorax frame, right arm (mirrored
+    #: left). ESTIMATE: only its direction matters; it selects the swivel, not the posture.
+    elbow_hint_right_m: tuple[float, float, float] = (0.15, -0.30, -0.60)
+    #: Grid of steering angles [rad]. Beyond about +/-100 deg a 3+1-DOF arm can no longer keep
+    #: both hands on the rim without hand-over-hand steering, which the model does not do.
+    grid_min_rad: float = -math.radians(100.0)
+    grid_max_rad: float = math.radians(100.0)
+    grid_step_rad: float = math.radians(1.0)
+    #: Largest hand-to-rim distance accepted on the grid [m].
+    hand_tolerance_m: float = 1.0e-3
+    #: How far ahead of the current wheel angle the planner plans [rad]: the driver's reference
+    #: error saturates smoothly (C2, tanh) towards it. A joint-space PD towards a posture far
+    #: from the current one stops pushing the rim the right way: with these arms the static push
+    #: on a held wheel grows up to ~80 deg of error and reverses beyond ~90 deg
+    #: (tests/test_planner.py). ESTIMATE: 60 deg, with the saturation starting at 75 % (45 deg),
+    #: beyond what an overtaking needs (~30 deg of wheel).
+    error_reach_rad: float = math.radians(60.0)
+    error_soft_fraction: float = 0.75
+    #: Absolute reach of the planned angle [rad], saturating from 90 % of it: keeps q_d inside
+    #: the posture table (+/-100 deg).
+    reach_rad: float = math.radians(95.0)
+    reach_soft_fraction: float = 0.9
+
+    def __post_init__(self) -> None:
+        if not (self.hand_weight > 0 and self.elbow_weight > 0):
+            raise InputError("planner weights must be > 0")
+        if not (self.grid_min_rad < 0.0 < self.grid_max_rad and self.grid_step_rad > 0):
+            raise InputError("planner grid must span 0 with a positive step")
+        for reach, frac in (
+            (self.reach_rad, self.reach_soft_fraction),
+            (self.error_reach_rad, self.error_soft_fraction),
+        ):
+            if not (0.0 < frac < 1.0 and reach > 0.0):
+                raise InputError("planner reaches must be > 0 with soft fractions in (0, 1)")
+
+
+def soft_saturate(
+    x: float, x_dot: float, x_ddot: float, a: float, limit: float
+) -> tuple[float, float, float]:
+    """Identity within +/- a, then sign(x) (a + w tanh((|x| - a)/w)), w = limit - a: C2 at a,
+    approaching +/- limit; returns the value and its first two time derivatives."""
+    if -a <= x <= a:
+        return x, x_dot, x_ddot
+    w = limit - a
+    sgn = 1.0 if x > 0.0 else -1.0
+    th = math.tanh((abs(x) - a) / w)
+    sech2 = 1.0 - th * th
+    d2 = -2.0 * sech2 * th / w * sgn
+    return sgn * (a + w * th), sech2 * x_dot, d2 * x_dot * x_dot + sech2 * x_ddot
+
+
+class MarkerIK:
+    """Weighted least-squares IK on the arm joints at a given wheel angle (Levenberg-Marquardt)."""
+
+    def __init__(self, plant: ArmWheelPlant, params: PlannerParams) -> None:
+        self.plant = plant
+        self.params = params
+        m = plant.model
+        self.hand = [m.getFrameId(n) for n in HAND_FRAMES]
+        self.rim = [m.getFrameId(n) for n in RIM_FRAMES]
+        self.elbow = [m.getFrameId(n) for n in ELBOW_FRAMES]
+        self.elbow_targets = np.zeros((2, 3))
+
+    def _residual(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        m, d, p = self.plant.model, self.plant.data, self.params
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+        na = self.plant.n_arm
+        res, jac = [], []
+        wh, we = math.sqrt(p.hand_weight), math.sqrt(p.elbow_weight)
+        lwa = pin.LOCAL_WORLD_ALIGNED
+        for h in range(2):
+            res.append(wh * (d.oMf[self.hand[h]].translation - d.oMf[self.rim[h]].translation))
+            jac.append(wh * pin.getFrameJacobian(m, d, self.hand[h], lwa)[:3, :na])
+            res.append(we * (d.oMf[self.elbow[h]].translation - self.elbow_targets[h]))
+            jac.append(we * pin.getFrameJacobian(m, d, self.elbow[h], lwa)[:3, :na])
+        return np.concatenate(res), np.vstack(jac)
+
+    def solve(self, wheel_rad: float, q0: np.ndarray, iters: int = 200) -> np.ndarray:
+        """Levenberg-Marquardt from ``q0`` with the wheel held at ``wheel_rad``."""
+        q = q0.copy()
+        q[self.plant.wheel_idx] = wheel_rad
+        na = self.plant.n_arm
+        r, j = self._residual(q)
+        cost = float(r @ r)
+        lam = 1e-3
+        eye = np.eye(na)
+        for _ in range(iters):
+            jtj, g = j.T @ j, j.T @ r
+            step = np.linalg.solve(jtj + lam * (np.diag(np.diag(jtj)) + 1e-9 * eye), -g)
+            trial = q.copy()
+            trial[:na] += step
+            r_t, j_t = self._residual(trial)
+            cost_t = float(r_t @ r_t)
+            if cost_t < cost:
+                q, r, j, cost = trial, r_t, j_t, cost_t
+                lam = max(lam / 3.0, 1e-12)
+                if np.linalg.norm(step) < 1e-12:
+                    break
+            else:
+                lam *= 4.0
+                if lam > 1e12:
+                    break
+        return q
+
+    def hand_errors_m(self, q: np.ndarray) -> np.ndarray:
+        """Distance of each hand from its rim grip point at configuration ``q`` [m]."""
+        m, d = self.plant.model, self.plant.data
+        pin.forwardKinematics(m, d, q)
+        pin.updateFramePlacements(m, d)
+        return np.array(
+            [
+                np.linalg.norm(d.oMf[h].translation - d.oMf[r].translation)
+                for h, r in zip(self.hand, self.rim, strict=True)
+            ]
+        )
+
+
+def nominal_posture(plant: ArmWheelPlant, params: PlannerParams | None = None) -> np.ndarray:
+    """Driving posture at zero steering: hands on the grips, elbows towards the hint."""
+    p = params or PlannerParams()
+    ik = MarkerIK(plant, p)
+    hx, hy, hz = p.elbow_hint_right_m
+    ik.elbow_targets[:] = [(hx, hy, hz), (hx, -hy, hz)]
+    # Start from arms reaching forward with bent elbows.
+    q0 = pin.neutral(plant.model)
+    for i, name in enumerate(plant.arm_joint_names):
+        if name.endswith("shoulder_flexion"):
+            q0[i] = math.radians(40.0)
+        elif name.endswith("elbow_flexion"):
+            q0[i] = math.radians(60.0)
+    return ik.solve(0.0, q0)
+
+
+#: Largest |J^T r| of the marker cost at a cached posture (``PostureTable._valid``) [m^2/rad
+#: weighted]: 175 times what the solver leaves (5.7e-7 at worst on the bundled arm).
+_STATIONARY_TOL = 1e-4
+
+
+def _table_key(plant: ArmWheelPlant, p: PlannerParams) -> tuple[str, dict[str, str]]:
+    """The cache name of a posture table and what it is made from: the model's full
+    serialisation (kinematics, inertias, frames), the planner parameters, this module's source
+    and the libraries that compute it."""
+    from humads_pin.core.cache import digest
+    from humads_pin.core.resources import VERSION as __version__
+
+    about = {
+        "planner_params": repr(p),
+        "humads_pin": __version__,
+        "pinocchio": pin.__version__,
+        "numpy": np.__version__,
+        "planner_source_sha256": _source_sha256(),
+        "model_sha256": hashlib.sha256(plant.model.saveToString().encode()).hexdigest(),
+        "wheel_idx": str(plant.wheel_idx),
+        "n_arm": str(plant.n_arm),
+    }
+    return digest(about), about
+
+
+@functools.cache
+def _source_sha256() -> str:
+    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+
+
+class PostureTable:
+    """q_d(delta) on a grid of steering angles, interpolated by cubic splines per joint.
+
+    The solved grid is cached on disk (humads_pin.core.cache) under a hash of the model, the
+    parameters and this code, so a later process loads it instead of repeating the 0.5 s of
+    IK; ``cache=False`` always solves.
+    """
+
+    def __init__(
+        self, plant: ArmWheelPlant, params: PlannerParams | None = None, cache: bool = True
+    ) -> None:
+        from humads_pin.core import cache as disk
+
+        self.params = p = params or PlannerParams()
+        self.n_arm = plant.n_arm
+        n_half_lo = round(-p.grid_min_rad / p.grid_step_rad)
+        n_half_hi = round(p.grid_max_rad / p.grid_step_rad)
+        grid = p.grid_step_rad * np.arange(-n_half_lo, n_half_hi + 1)
+        i0 = n_half_lo
+        key, about = _table_key(plant, p) if cache else ("", {})
+        hit = disk.load("posture", key) if cache else None
+        if hit is not None and self._valid(plant, p, grid, hit):
+            table, errs = hit["q_table"], hit["hand_errors_m"]
+        else:
+            table, errs, elbows = self._solve(plant, p, grid, i0)
+            if cache:
+                arrays = {"grid_rad": grid, "q_table": table, "hand_errors_m": errs}
+                disk.save("posture", key, {**arrays, "elbow_targets_m": elbows}, about)
+        if errs.max() > p.hand_tolerance_m:
+            bad = int(np.argmax(errs))
+            raise SimulationError(
+                f"posture IK leaves a hand {errs[bad] * 1e3:.2f} mm off the rim "
+                f"at {math.degrees(grid[bad]):.0f} deg (tolerance "
+                f"{p.hand_tolerance_m * 1e3:.1f} mm)"
+            )
+        self.grid_rad = grid
+        self.q_table = table
+        self.max_hand_error_m = float(errs.max())
+        # The zero-angle row, with the elbow markers exactly at their targets.
+        self.q_nominal = table[i0].copy()
+        spline = CubicSpline(grid, table, axis=0, bc_type="natural")
+        # Piecewise coefficients c[k, interval, joint] of (x - x_i)^(3-k), for a fast evaluator.
+        # Per interval, a (4 x n) block of the cubic's coefficients (x^3, x^2, x, 1).
+        self._coef = np.ascontiguousarray(np.transpose(spline.c, (1, 0, 2)))
+        self._x0 = float(grid[0])
+        self._h = float(p.grid_step_rad)
+        self._nint = grid.size - 1
+        reach = min(p.reach_rad, -grid[0], grid[-1])
+        #: Saturations of the planned angle (start, limit) [rad]: absolute, and relative to the
+        #: current wheel angle.
+        self.reach = (p.reach_soft_fraction * reach, reach)
+        self.error_reach = (p.error_soft_fraction * p.error_reach_rad, p.error_reach_rad)
+
+    @staticmethod
+    def _valid(
+        plant: ArmWheelPlant, p: PlannerParams, grid: np.ndarray, hit: dict[str, np.ndarray]
+    ) -> bool:
+        """Whether a cached table is one the solver gives here (~10 ms for the whole grid).
+
+        The shapes and the grid must match, and every row must be where the solver stops: the
+        hands within the tolerance of the rim, at the distance the entry records, and the
+        marker cost stationary (``|J^T r|`` under ``_STATIONARY_TOL``; the solver leaves it
+        under 6e-7, a posture moved 1e-3 rad along the arm's redundancy gives 7e-5). So a
+        damaged entry, one of another arm, or a table shifted by more than ~1e-3 rad is solved
+        again; a smaller deliberate edit would pass.
+        """
+        table = hit.get("q_table", np.empty(0))
+        errs = hit.get("hand_errors_m", np.empty(0))
+        elbows = hit.get("elbow_targets_m", np.empty(0))
+        if not (
+            table.shape == (grid.size, plant.n_arm)
+            and errs.shape == (grid.size,)
+            and elbows.shape == (2, 3)
+            and np.array_equal(hit.get("grid_rad", np.empty(0)), grid)
+            and np.all(np.isfinite(table))
+            and np.all(np.isfinite(errs))
+            and np.all(np.isfinite(elbows))
+        ):
+            return False
+        ik = MarkerIK(plant, p)
+        ik.elbow_targets[:] = elbows
+        q = pin.neutral(plant.model)
+        for i, delta in enumerate(grid):
+            q[: plant.n_arm] = table[i]
+            q[plant.wheel_idx] = delta
+            e = ik.hand_errors_m(q).max()
+            if not abs(e - errs[i]) <= 1e-9 + 1e-6 * errs[i] or e > p.hand_tolerance_m:
+                return False
+            r, jac = ik._residual(q)
+            if not float(np.max(np.abs(jac.T @ r))) <= _STATIONARY_TOL:
+                return False
+        return True
+
+    @staticmethod
+    def _solve(
+        plant: ArmWheelPlant, p: PlannerParams, grid: np.ndarray, i0: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """IK on every grid angle: (joint table [rad], worst hand-rim distance per angle [m],
+        the elbow markers' targets [m])."""
+        ik = MarkerIK(plant, p)
+        q_nom = nominal_posture(plant, p)
+        # Elbow markers sit where the nominal posture puts the elbows; a few fixed-point passes
+        # make markers and posture consistent, so the hands are exactly on the rim at zero.
+        for _ in range(4):
+            pin.forwardKinematics(plant.model, plant.data, q_nom)
+            pin.updateFramePlacements(plant.model, plant.data)
+            ik.elbow_targets[:] = [plant.data.oMf[f].translation for f in ik.elbow]
+            q_nom = ik.solve(0.0, q_nom)
+        table = np.zeros((grid.size, plant.n_arm))
+        errs = np.zeros(grid.size)
+        # March outwards from zero, warm-starting each solve from its neighbour.
+        for order in (range(i0, grid.size), range(i0, -1, -1)):
+            q = q_nom.copy()
+            for i in order:
+                q = ik.solve(float(grid[i]), q)
+                table[i] = q[: plant.n_arm]
+                errs[i] = ik.hand_errors_m(q).max()
+        return table, errs, ik.elbow_targets.copy()
+
+    def evaluate(self, delta_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, dq/d delta, d2q/d delta2) at a steering angle."""
+        r = self.desired(delta_rad, 1.0, 0.0)
+        return r[0], r[1], r[2]
+
+    def _interval(self, delta_rad: float) -> tuple[int, float]:
+        u = (delta_rad - self._x0) / self._h
+        if not (0.0 <= u <= self._nint):
+            lo, hi = math.degrees(self.grid_rad[0]), math.degrees(self.grid_rad[-1])
+            raise SimulationError(
+                f"reference steering angle {math.degrees(delta_rad):.1f} deg is "
+                f"outside the posture table [{lo:.0f}, {hi:.0f}] deg"
+            )
+        i = min(int(u), self._nint - 1)
+        return i, delta_rad - (self._x0 + i * self._h)
+
+    def plan(
+        self, delta_r: float, r_dot: float, r_ddot: float, delta: float, delta_dot: float
+    ) -> tuple[float, float, float]:
+        """The angle the planner plans for, from the driver's reference and the wheel's state.
+
+        Within reach (every normal manoeuvre) it is the reference itself. Otherwise the error to
+        the current wheel angle saturates smoothly at ``error_reach`` and the result at
+        ``reach``; rates and accelerations follow by the chain rule (the wheel's acceleration,
+        unknown to the planner, taken as zero), so q_d_dot and q_d_ddot never jump.
+        """
+        e = delta_r - delta
+        a, lim = self.error_reach
+        if -a <= e <= a and -self.reach[0] <= delta_r <= self.reach[0]:
+            return delta_r, r_dot, r_ddot
+        e, e_dot, e_ddot = soft_saturate(e, r_dot - delta_dot, r_ddot, a, lim)
+        return soft_saturate(delta + e, delta_dot + e_dot, e_ddot, *self.reach)
+
+    def desired(self, delta_r: float, delta_r_dot: float, delta_r_ddot: float) -> np.ndarray:
+        """Rows q_d, q_d_dot, q_d_ddot (3 x n) for a reference angle and its derivatives.
+
+        Chain rule on the spline: q_d_dot = q' d_dot, q_d_ddot = q'' d_dot^2 + q' d_ddot, done as
+        one (3 x 4) basis times the interval's (4 x n) coefficients.
+        """
+        i, x = self._interval(delta_r)
+        x2 = x * x
+        w, a = delta_r_dot, delta_r_ddot
+        d1 = (3.0 * x2, 2.0 * x)  # d/dx of (x^3, x^2, x, 1)
+        basis = np.array(
+            (
+                (x2 * x, x2, x, 1.0),
+                (d1[0] * w, d1[1] * w, w, 0.0),
+                (6.0 * x * w * w + d1[0] * a, 2.0 * w * w + d1[1] * a, a, 0.0),
+            )
+        )
+        return basis @ self._coef[i]

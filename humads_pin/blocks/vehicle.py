@@ -1,0 +1,491 @@
+"""Vehicle dynamics: the paper's "Vehicle Dynamics" block (Sec. II.E).
+
+Lateral motion is the linear two-wheel (bicycle) model in Abe's notation (BACKGROUND, Abe, *Vehicle
+Handling Dynamics*, 2015), with K_f, K_r the cornering stiffness of ONE tyre (hence the factors 2)::
+
+    m V (beta' + r) = -2 K_f (beta + l_f r / V - delta_f) - 2 K_r (beta - l_r r / V)
+    I_z r'          = -2 l_f K_f (beta + l_f r / V - delta_f) + 2 l_r K_r (beta - l_r r / V)
+    delta_f = delta_sw / n
+
+Longitudinal motion is a point mass driven by a pedal map (see :func:`pedal_force_n`) against
+rolling resistance and aerodynamic drag: ``m V' = F_pedal(delta_p) - c_rr m g - 0.5 rho C_d A V^2``.
+Longitudinal and lateral motion are decoupled (no tyre-force drag, no load transfer), as in the
+linear model.
+
+External lateral force ``F_ext`` [N] (at the CG, along the body y axis) and yaw moment ``M_ext``
+[N m] (e.g. a crosswind gust, :mod:`humads_pin.blocks.crosswind`) are optional inputs of
+:meth:`Vehicle.step`, added to the tyre forces: ``m V (beta' + r) = F_yf + F_yr + F_ext``,
+``I_z r' = l_f F_yf - l_r F_yr + M_ext``. They default to 0, which leaves every result
+bit-identical.
+
+Road-frame kinematics use the exact trigonometric form ``x' = V cos(psi + beta)``,
+``y' = V sin(psi + beta)``, ``psi' = r``; it costs nothing extra and stays right for any heading.
+(The driver's forward-gaze predictor in :mod:`humads_pin.reasoning` keeps Abe's small-angle form,
+as the paper does.)
+
+State vector order, see :data:`STATE_NAMES`:
+``[x_m, y_m, psi_rad, beta_rad, yaw_rate_radps, speed_mps]``. Sign convention: x forward along
+the road, y to the left, psi/beta/r/delta positive counter-clockwise (left turn).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from humads_pin.core.errors import InputError, SimulationError, check_positive
+
+#: Order of the entries of :attr:`Vehicle.state` and of :meth:`Vehicle.derivatives`.
+STATE_NAMES = ("x_m", "y_m", "psi_rad", "beta_rad", "yaw_rate_radps", "speed_mps")
+
+#: Standard gravity [m/s^2].
+G_MPS2 = 9.80665
+
+#: The model divides by V; below this speed [m/s] a run is stopped with :class:`SimulationError`.
+MIN_SPEED_MPS = 0.5
+
+# Explicit RK4 is stable for real eigenvalues with |lambda dt| < 2.785; keep a margin.
+_RK4_STABILITY_LIMIT = 2.5
+
+# Fields that may be zero: the resistance terms (switching them off is a valid idealisation).
+_ZERO_ALLOWED = frozenset({"rolling_resistance_coeff", "air_density_kg_per_m3", "drag_area_m2"})
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Vehicle parameters in SI units.
+
+    Defaults: Abe's example car (BACKGROUND) plus ESTIMATE longitudinal terms.
+
+    The paper takes its vehicle from Kimpara 2019, whose table was not available
+    (docs/literature.md).
+    """
+
+    mass_kg: float = 1500.0  # BACKGROUND, Abe example car
+    yaw_inertia_kgm2: float = 2500.0  # BACKGROUND, Abe example car
+    lf_m: float = 1.1  # CG to front axle, BACKGROUND, Abe example car
+    lr_m: float = 1.6  # CG to rear axle, BACKGROUND, Abe example car
+    cornering_stiffness_front_n_per_rad: float = 55_000.0  # per tyre, BACKGROUND, Abe example car
+    cornering_stiffness_rear_n_per_rad: float = 60_000.0  # per tyre, BACKGROUND, Abe example car
+    # ESTIMATE: passenger cars use 14-18; the CJME 2020 column model (PUBLISHED) uses 16.5.
+    steering_ratio: float = 16.0
+    # ESTIMATE: 0-100 km/h in about 9 s (mid-size sedan) averages ~3 m/s^2 at full accelerator.
+    max_drive_accel_mps2: float = 3.0
+    # ESTIMATE: full braking on dry asphalt reaches ~0.8 g.
+    max_brake_accel_mps2: float = 8.0
+    # ESTIMATE: typical passenger-car tyre on asphalt, 0.010-0.015.
+    rolling_resistance_coeff: float = 0.012
+    # ESTIMATE: sea-level air at ~20 degC.
+    air_density_kg_per_m3: float = 1.2
+    # ESTIMATE: C_d ~0.30 x frontal area ~2.2 m^2 for a mid-size sedan.
+    drag_area_m2: float = 0.65
+    # ESTIMATE: overall width (no mirrors) and length of a mid-size sedan (~1.8 m x ~4.8 m);
+    # Abe's example car gives no body dimensions. Used for cone and lane-edge scoring only.
+    width_m: float = 1.8
+    length_m: float = 4.8
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            check_positive(f.name, getattr(self, f.name), allow_zero=f.name in _ZERO_ALLOWED)
+
+    @property
+    def wheelbase_m(self) -> float:
+        """l = l_f + l_r [m]."""
+        return self.lf_m + self.lr_m
+
+
+#: 2004 Toyota Camry. PUBLISHED (IIHS): curb mass 1463 kg, wheelbase 2.72 m, 59/41 front/rear
+#: weight split (l_f = 0.41 l, l_r = 0.59 l). ESTIMATE: I_z = m l_f l_r (radius of gyration^2 ~
+#: l_f l_r; gives 2640 for Abe's car, close to its 2500); cornering stiffness unknown, Abe's values
+#: reused. Longitudinal terms as the default.
+CAMRY_2004 = VehicleParams(
+    mass_kg=1463.0,
+    yaw_inertia_kgm2=1463.0 * (0.41 * 2.72) * (0.59 * 2.72),
+    lf_m=0.41 * 2.72,
+    lr_m=0.59 * 2.72,
+)
+
+
+def pedal_force_n(params: VehicleParams, pedal_pct: float) -> float:
+    """Longitudinal force [N] of the pedal stroke ``pedal_pct`` [%].
+
+    ESTIMATE (no pedal curve available, Ho 2015 missing): linear in the stroke, positive =
+    accelerator up to ``m * max_drive_accel`` at +100 %, negative = brake down to
+    ``-m * max_brake_accel`` at -100 %. Strokes beyond +/-100 % saturate, as a real pedal does.
+    """
+    p = min(100.0, max(-100.0, float(pedal_pct)))
+    accel = params.max_drive_accel_mps2 if p >= 0.0 else params.max_brake_accel_mps2
+    return params.mass_kg * accel * p / 100.0
+
+
+def resistance_force_n(params: VehicleParams, speed_mps: float) -> float:
+    """Rolling resistance plus aerodynamic drag [N] opposing forward motion at ``speed_mps`` > 0."""
+    v = float(speed_mps)
+    return (
+        params.rolling_resistance_coeff * params.mass_kg * G_MPS2
+        + 0.5 * params.air_density_kg_per_m3 * params.drag_area_m2 * v * v
+    )
+
+
+def cruise_pedal_pct(params: VehicleParams, speed_mps: float) -> float:
+    """Accelerator stroke [%] whose drive force balances the resistance at ``speed_mps``."""
+    check_positive("speed_mps", speed_mps)
+    pct = (
+        100.0
+        * resistance_force_n(params, speed_mps)
+        / (params.mass_kg * params.max_drive_accel_mps2)
+    )
+    if pct > 100.0:
+        raise InputError(
+            f"speed_mps={speed_mps!r} is invalid: above the top speed of the pedal map"
+        )
+    return pct
+
+
+def min_speed_for_step_mps(params: VehicleParams, dt_s: float) -> float:
+    """Lowest speed [m/s] at which an RK4 step of ``dt_s`` [s] is stable for this car (the
+    bound :meth:`Vehicle.step` enforces: its lateral eigenvalues grow like 1/V)."""
+    kf2, kr2 = (
+        2.0 * params.cornering_stiffness_front_n_per_rad,
+        2.0 * params.cornering_stiffness_rear_n_per_rad,
+    )
+    lam_per_v = (kf2 + kr2) / params.mass_kg + (
+        params.lf_m**2 * kf2 + params.lr_m**2 * kr2
+    ) / params.yaw_inertia_kgm2
+    return max(MIN_SPEED_MPS, dt_s * lam_per_v / _RK4_STABILITY_LIMIT)
+
+
+def stability_factor(params: VehicleParams) -> float:
+    """Abe's stability factor A = -m (l_f K_f - l_r K_r) / (2 l^2 K_f K_r) [s^2/m^2].
+
+    A > 0 means understeer.
+    """
+    p = params
+    kf, kr, wb = (
+        p.cornering_stiffness_front_n_per_rad,
+        p.cornering_stiffness_rear_n_per_rad,
+        p.wheelbase_m,
+    )
+    return -p.mass_kg * (p.lf_m * kf - p.lr_m * kr) / (2.0 * wb * wb * kf * kr)
+
+
+def steady_state_yaw_rate_gain(params: VehicleParams, speed_mps: float) -> float:
+    """Steady-state r / delta_f = V / (l (1 + A V^2)) [1/s] at constant speed."""
+    v = check_positive("speed_mps", speed_mps)
+    return v / (params.wheelbase_m * (1.0 + stability_factor(params) * v * v))
+
+
+def understeer_gradient(params: VehicleParams) -> float:
+    """Understeer gradient K = A l [rad/(m/s^2)].
+
+    Steady state: delta_f = l / R + K a_y, with a_y = V^2 / R.
+    """
+    return stability_factor(params) * params.wheelbase_m
+
+
+def state_space(
+    params: VehicleParams, speed_mps: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C, D) of the lateral model at constant speed.
+
+    State [beta, r], input delta_f, output [beta, r] (C = I, D = 0).
+    """
+    v = check_positive("speed_mps", speed_mps)
+    p = params
+    kf2, kr2 = (
+        2.0 * p.cornering_stiffness_front_n_per_rad,
+        2.0 * p.cornering_stiffness_rear_n_per_rad,
+    )
+    m, iz, lf, lr = p.mass_kg, p.yaw_inertia_kgm2, p.lf_m, p.lr_m
+    a = np.array(
+        [
+            [-(kf2 + kr2) / (m * v), -1.0 - (lf * kf2 - lr * kr2) / (m * v * v)],
+            [-(lf * kf2 - lr * kr2) / iz, -(lf * lf * kf2 + lr * lr * kr2) / (iz * v)],
+        ]
+    )
+    b = np.array([[kf2 / (m * v)], [lf * kf2 / iz]])
+    return a, b, np.eye(2), np.zeros((2, 1))
+
+
+def _check_inputs(
+    t_s: float | None, delta_sw: float, pedal: float, force: float, moment: float
+) -> None:
+    if not (
+        math.isfinite(delta_sw)
+        and math.isfinite(pedal)
+        and math.isfinite(force)
+        and math.isfinite(moment)
+    ):
+        where = "" if t_s is None else f"at t={t_s:.6g} s: "
+        raise SimulationError(
+            f"{where}non-finite input delta_sw={delta_sw!r} rad, pedal={pedal!r} %, "
+            f"lateral force={force!r} N, yaw moment={moment!r} N m"
+        )
+
+
+class Vehicle:
+    """Bicycle model with pedal-driven speed, integrated by fixed-step classical RK4.
+
+    RK4 because at the outer-loop step (20 ms; lambda dt ~ 0.3 at 11 m/s) its 4th-order error is
+    negligible, and it needs no Jacobian; the only stiff modes are the lateral ones at very low
+    speed (|lambda| ~ 330/V 1/s for the default car), which :meth:`step` checks against the RK4
+    stability limit. The state is held as plain Python floats: for six states that is several times
+    faster than tiny NumPy arrays. Inputs are held constant over a step (zero-order hold), as the
+    controller updates them once per step.
+    """
+
+    __slots__ = (
+        "_beta",
+        "_compiled",
+        "_f_rr",
+        "_inv_ratio",
+        "_iz",
+        "_k_aero",
+        "_kf2",
+        "_kr2",
+        "_lam_per_v",
+        "_lf",
+        "_lr",
+        "_m",
+        "_p",
+        "_psi",
+        "_r",
+        "_v",
+        "_x",
+        "_y",
+        "params",
+        "t_s",
+    )
+
+    def __init__(
+        self,
+        params: VehicleParams | None = None,
+        *,
+        speed_mps: float,
+        x_m: float = 0.0,
+        y_m: float = 0.0,
+        psi_rad: float = 0.0,
+        beta_rad: float = 0.0,
+        yaw_rate_radps: float = 0.0,
+        t_s: float = 0.0,
+        compiled: bool = False,
+    ) -> None:
+        p = VehicleParams() if params is None else params
+        self.params = p
+        self._kf2 = 2.0 * p.cornering_stiffness_front_n_per_rad
+        self._kr2 = 2.0 * p.cornering_stiffness_rear_n_per_rad
+        self._m, self._iz, self._lf, self._lr = p.mass_kg, p.yaw_inertia_kgm2, p.lf_m, p.lr_m
+        self._inv_ratio = 1.0 / p.steering_ratio
+        self._f_rr = p.rolling_resistance_coeff * p.mass_kg * G_MPS2
+        self._k_aero = 0.5 * p.air_density_kg_per_m3 * p.drag_area_m2
+        # |trace of A| * V: bounds the magnitude of the (real, low-speed) lateral eigenvalues.
+        self._lam_per_v = (self._kf2 + self._kr2) / self._m + (
+            self._lf**2 * self._kf2 + self._lr**2 * self._kr2
+        ) / self._iz
+        self.set_state((x_m, y_m, psi_rad, beta_rad, yaw_rate_radps, speed_mps), t_s=t_s)
+        # compiled=True: step() runs the same RK4 compiled with numba (vehicle/compiled.py).
+        self._p = (self._kf2, self._kr2, self._lf, self._lr, self._m, self._iz, self._f_rr,
+                   self._k_aero)  # fmt: skip
+        self._compiled = None
+        if compiled:
+            from humads_pin.blocks.vehicle_compiled import rk4_step
+
+            self._compiled = rk4_step
+
+    def set_state(self, state: np.ndarray | tuple[float, ...], *, t_s: float | None = None) -> None:
+        """Overwrite the state (order :data:`STATE_NAMES`) and optionally the time [s]."""
+        x, y, psi, beta, r, v = (float(s) for s in state)
+        if not math.isfinite(x + y + psi + beta + r + v):
+            raise InputError(f"state={tuple(state)!r} is invalid: allowed values are finite")
+        if v <= MIN_SPEED_MPS:
+            raise InputError(
+                f"speed_mps={v!r} is invalid: allowed values are > {MIN_SPEED_MPS} m/s"
+            )
+        self._x, self._y, self._psi, self._beta, self._r, self._v = x, y, psi, beta, r, v
+        if t_s is not None:
+            self.t_s = float(t_s)
+
+    @property
+    def state(self) -> np.ndarray:
+        """Copy of the state, order :data:`STATE_NAMES`."""
+        return np.array((self._x, self._y, self._psi, self._beta, self._r, self._v))
+
+    x_m = property(lambda self: self._x, doc="Longitudinal road position [m].")
+    y_m = property(lambda self: self._y, doc="Lateral road position [m], left positive.")
+    psi_rad = property(lambda self: self._psi, doc="Heading (yaw angle) [rad].")
+    beta_rad = property(lambda self: self._beta, doc="Body side-slip angle at the CG [rad].")
+    yaw_rate_radps = property(lambda self: self._r, doc="Yaw rate r [rad/s].")
+    speed_mps = property(lambda self: self._v, doc="Speed V [m/s].")
+
+    def _rates(
+        self,
+        psi: float,
+        beta: float,
+        r: float,
+        v: float,
+        delta_f: float,
+        f_pedal: float,
+        f_ext: float = 0.0,
+        m_ext: float = 0.0,
+    ) -> tuple[float, float, float, float, float, float]:
+        inv_v = 1.0 / v
+        fyf = -self._kf2 * (beta + self._lf * r * inv_v - delta_f)  # both front tyres [N]
+        fyr = -self._kr2 * (beta - self._lr * r * inv_v)  # both rear tyres [N]
+        course = psi + beta
+        return (
+            v * math.cos(course),
+            v * math.sin(course),
+            r,
+            (fyf + fyr + f_ext) * inv_v / self._m - r,
+            (self._lf * fyf - self._lr * fyr + m_ext) / self._iz,
+            (f_pedal - self._f_rr - self._k_aero * v * v) / self._m,
+        )
+
+    def derivatives(
+        self,
+        state: np.ndarray,
+        delta_sw_rad: float,
+        pedal_pct: float,
+        *,
+        lateral_force_n: float = 0.0,
+        yaw_moment_nm: float = 0.0,
+    ) -> np.ndarray:
+        """d(state)/dt for wheel angle ``delta_sw_rad`` [rad] and pedal stroke ``pedal_pct`` [%].
+
+        ``lateral_force_n`` [N] and ``yaw_moment_nm`` [N m] are external loads at the CG.
+        """
+        _, _, psi, beta, r, v = (float(s) for s in state)
+        _check_inputs(None, delta_sw_rad, pedal_pct, lateral_force_n, yaw_moment_nm)
+        if not v > MIN_SPEED_MPS:
+            raise SimulationError(
+                f"speed V={v!r} m/s is at or below {MIN_SPEED_MPS} m/s; the model divides by V"
+            )
+        f_pedal = pedal_force_n(self.params, pedal_pct)
+        return np.array(
+            self._rates(
+                psi,
+                beta,
+                r,
+                v,
+                delta_sw_rad * self._inv_ratio,
+                f_pedal,
+                float(lateral_force_n),
+                float(yaw_moment_nm),
+            )
+        )
+
+    def lateral_acceleration_mps2(
+        self, delta_sw_rad: float, *, lateral_force_n: float = 0.0
+    ) -> float:
+        """Lateral acceleration a_y = V (beta' + r) = (F_yf + F_yr + F_ext) / m [m/s^2] now.
+
+        The acceleration normal to the velocity (equal to the body-lateral one in the small-angle
+        model), for the current state and the inputs that will be held over the next step.
+
+        Args:
+            delta_sw_rad: Steering-wheel angle [rad].
+            lateral_force_n: External lateral force [N].
+        """
+        _check_inputs(None, delta_sw_rad, 0.0, lateral_force_n, 0.0)
+        inv_v = 1.0 / self._v
+        delta_f = delta_sw_rad * self._inv_ratio
+        fyf = -self._kf2 * (self._beta + self._lf * self._r * inv_v - delta_f)
+        fyr = -self._kr2 * (self._beta - self._lr * self._r * inv_v)
+        return (fyf + fyr + float(lateral_force_n)) / self._m
+
+    def step(
+        self,
+        dt_s: float,
+        delta_sw_rad: float,
+        pedal_pct: float,
+        *,
+        lateral_force_n: float = 0.0,
+        yaw_moment_nm: float = 0.0,
+    ) -> None:
+        """Advance the state and time by ``dt_s`` with inputs held constant over the step.
+
+        Args:
+            dt_s: Step [s].
+            delta_sw_rad: Steering-wheel angle [rad].
+            pedal_pct: Pedal stroke [%].
+            lateral_force_n: External lateral force at the CG [N], left positive (default 0).
+            yaw_moment_nm: External yaw moment [N m], counter-clockwise positive (default 0).
+        """
+        _check_inputs(self.t_s, delta_sw_rad, pedal_pct, lateral_force_n, yaw_moment_nm)
+        f_ext, m_ext = float(lateral_force_n), float(yaw_moment_nm)
+        if not dt_s > 0.0:
+            raise InputError(f"dt_s={dt_s!r} is invalid: allowed values are > 0")
+        v = self._v
+        if dt_s * self._lam_per_v > _RK4_STABILITY_LIMIT * v:
+            raise SimulationError(
+                f"at t={self.t_s:.6g} s: dt_s={dt_s!r} is too large for RK4 at V={v:.3g} m/s; "
+                f"allowed dt_s <= {_RK4_STABILITY_LIMIT * v / self._lam_per_v:.3g} s"
+            )
+        delta_f = delta_sw_rad * self._inv_ratio
+        f_pedal = pedal_force_n(self.params, pedal_pct)
+        if self._compiled is not None:  # the same RK4, compiled (vehicle/compiled.py)
+            self._x, self._y, self._psi, self._beta, self._r, self._v = self._compiled(
+                (self._x, self._y, self._psi, self._beta, self._r, v),
+                dt_s, delta_f, f_pedal, f_ext, m_ext, self._p,
+            )  # fmt: skip
+            self._after_step(dt_s)
+            return
+        rates = self._rates
+        psi, beta, r = self._psi, self._beta, self._r
+        h = 0.5 * dt_s
+        k1 = rates(psi, beta, r, v, delta_f, f_pedal, f_ext, m_ext)
+        k2 = rates(
+            psi + h * k1[2],
+            beta + h * k1[3],
+            r + h * k1[4],
+            v + h * k1[5],
+            delta_f,
+            f_pedal,
+            f_ext,
+            m_ext,
+        )
+        k3 = rates(
+            psi + h * k2[2],
+            beta + h * k2[3],
+            r + h * k2[4],
+            v + h * k2[5],
+            delta_f,
+            f_pedal,
+            f_ext,
+            m_ext,
+        )
+        k4 = rates(
+            psi + dt_s * k3[2],
+            beta + dt_s * k3[3],
+            r + dt_s * k3[4],
+            v + dt_s * k3[5],
+            delta_f,
+            f_pedal,
+            f_ext,
+            m_ext,
+        )
+        w = dt_s / 6.0
+        self._x += w * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])  # x, y: += is the same as x + ...
+        self._y += w * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
+        self._psi = psi + w * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
+        self._beta = beta + w * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
+        self._r = r + w * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
+        self._v = v + w * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5])
+        self._after_step(dt_s)
+
+    def _after_step(self, dt_s: float) -> None:
+        """Advance the time and check the new state."""
+        v = self._v
+        self.t_s += dt_s
+        # One isfinite on the sum catches any NaN/inf in the state.
+        if not math.isfinite(self._x + self._y + self._psi + self._beta + self._r + v):
+            raise SimulationError(
+                f"at t={self.t_s:.6g} s: vehicle state became non-finite: {tuple(self.state)}"
+            )
+        if v <= MIN_SPEED_MPS:
+            raise SimulationError(
+                f"at t={self.t_s:.6g} s: speed V={v:.4g} m/s fell to <= {MIN_SPEED_MPS} m/s; "
+                "the bicycle model divides by V"
+            )

@@ -1,1 +1,0 @@
-"""The driver model (paper II.A-C): task reasoning, motion planner, motion controller."""

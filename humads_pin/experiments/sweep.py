@@ -1,0 +1,523 @@
+"""Parameter sweeps of the overtaking run on Dask (``humads sweep``).
+
+The driver process plans the runs (humads_pin.scenario.sweep_spec), skips those with a finished part
+file, runs the rest and writes each result as it arrives (humads_pin.store.sweep). By default it
+runs them itself while the runs left are projected to finish sooner than a local Dask cluster
+could start (``DASK_START_S``), then hands the rest to one; ``--workers`` or ``--scheduler`` send
+every run to Dask. Workers build the Pinocchio model and posture table once per process and
+reuse them. docs/sweeps.md describes the spec, hashing, resume and this choice.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import math
+import os
+import re
+import socket
+import sys
+import threading
+import time
+import traceback
+import warnings
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from humads_pin.core import stop
+from humads_pin.core.config import quote
+from humads_pin.core.errors import HumadsError, InputError
+from humads_pin.core.files import to_jsonable
+from humads_pin.core.forked import stop_signals_held
+from humads_pin.scenario.sweep_spec import RunSpec, base_scenario, load_sweep_spec, plan
+from humads_pin.store.outdir import output_folder
+from humads_pin.store.sweep import (
+    PARTS_DIR,
+    PLOTS_DIR,
+    RunRecord,
+    read_records,
+    rebuild_combined,
+    write_csv,
+    write_part,
+    write_plots,
+)
+
+_SCHEDULER_RE = re.compile(r"^(tcp|tls)://[^\s/:]+:\d{1,5}$")
+
+# ----------------------------------------------------------------------------- worker side --
+
+#: Per-process cache of closed_loop.Models, keyed by the scenario parts the model depends on.
+_MODELS: dict[str, Any] = {}
+_MODELS_LOCK = threading.Lock()
+_MODELS_MAX = 4
+
+
+def _models_for(scenario):
+    from humads_pin.sim.loop import Models
+
+    # Models(scenario) reads the grip, the column, the simulation settings (dt) and the body.
+    key = Models.cache_key(scenario)
+    with _MODELS_LOCK:
+        if key not in _MODELS:
+            if len(_MODELS) >= _MODELS_MAX:
+                _MODELS.pop(next(iter(_MODELS)))
+            _MODELS[key] = Models(scenario)
+        return _MODELS[key]
+
+
+def _one_line(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+
+
+def run_one(scenario, condition: str, mode: str, save_signals: bool = False) -> dict[str, Any]:
+    """Simulate one run and compute its metrics (runs on a Dask worker).
+
+    Never raises: a failure comes back as ``status='failed'`` with a one-line ``error``.
+    Signals, when asked for, are decimated by ``simulation.log_every`` like overtake.h5.
+    """
+    from humads_pin.analysis.metrics import compute_metrics
+    from humads_pin.analysis.score import score_metrics
+    from humads_pin.blocks.plant import check_trajectory
+    from humads_pin.experiments.study import gains_for
+    from humads_pin.scenario.conditions import CONDITIONS
+    from humads_pin.scenario.scenario import check_run_memory
+    from humads_pin.sim.loop import simulate
+
+    out: dict[str, Any] = {
+        "status": "failed",
+        "error": "",
+        "worker": f"{socket.gethostname()}:{os.getpid()}",
+    }
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            gains = gains_for(scenario, condition, mode)
+            check_run_memory(scenario)
+            res = simulate(scenario, CONDITIONS[condition], gains, _models_for(scenario))
+            # The plant's divergence bound (every 64 steps while running), over the whole log.
+            check_trajectory(
+                res.signals["time"],
+                {
+                    "steering_angle": res.signals["steering_angle"],
+                    "arm joint angles": res.signals["joint_angle"],
+                },
+            )
+            res.metrics = compute_metrics(res)
+            res.metrics.update(score_metrics(res))  # road scenarios: pass/fail (issue 11)
+            every = scenario.simulation.log_every
+            out.update(
+                status="ok",
+                metrics=res.metrics,
+                wall_time_s=res.wall_time_s,
+                sim_time_s=res.sim_time_s,
+                dt_s=res.dt_s,
+                log_every=every,
+                joint_names=list(res.joint_names),
+                nominal_joint_torque_nm=[float(x) for x in res.nominal_joint_torque_nm],
+            )
+            if save_signals:
+                out["signals"] = {k: v[::every].copy() for k, v in res.signals.items()}
+        except HumadsError as exc:
+            out["error"] = _one_line(exc)
+        except Exception as exc:  # a bug or a library error: record it, keep the sweep going
+            tb = traceback.extract_tb(exc.__traceback__)[-1]
+            out["error"] = f"{_one_line(exc)} (at {Path(tb.filename).name}:{tb.lineno})"
+    out["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})[:5]
+    out.setdefault("wall_time_s", time.perf_counter() - t0)
+    return out
+
+
+# ----------------------------------------------------------------------------- driver side --
+
+
+class Progress:
+    """Progress bar with ETA on stderr (one line per run when stderr is not a terminal)."""
+
+    def __init__(self, total: int, enabled: bool = True, width: int = 30) -> None:
+        self.total, self.enabled, self.width = total, enabled and total > 0, width
+        self.done = self.failed = 0
+        self.t0 = time.perf_counter()
+        # No stderr at all (closed, a daemon): no bar.
+        self.enabled = self.enabled and sys.stderr is not None
+        self.tty = sys.stderr is not None and sys.stderr.isatty()
+
+    def update(self, ok: bool, label: str = "") -> None:
+        """Count one finished run and redraw the bar."""
+        self.done += 1
+        self.failed += not ok
+        if not self.enabled:
+            return
+        el = time.perf_counter() - self.t0
+        eta = el / self.done * (self.total - self.done)
+        k = round(self.width * self.done / self.total)
+        text = (
+            f"sweep [{'#' * k}{'.' * (self.width - k)}] {self.done}/{self.total} runs, "
+            f"{self.failed} failed, {el:.0f} s elapsed, ETA {eta:.0f} s"
+        )
+        if self.tty:
+            print(
+                f"\r{text}",
+                file=sys.stderr,
+                end="\n" if self.done == self.total else "",
+                flush=True,
+            )
+        else:
+            print(f"{text}  {label}".rstrip(), file=sys.stderr, flush=True)
+
+    def note(self, text: str) -> None:
+        """One line of its own between bar updates (e.g. a change of executor)."""
+        if not self.enabled:
+            return
+        if self.tty and 0 < self.done < self.total:
+            print(file=sys.stderr)
+        print(f"sweep: {text}", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        """End the bar's line on a terminal."""
+        if self.enabled and self.tty and 0 < self.done < self.total:
+            print(file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def dask_client(workers: int | None, scheduler: str | None, n_tasks: int) -> Iterator[Any]:
+    """A Client on ``scheduler``, or on a LocalCluster of single-threaded worker processes."""
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        host, _, port = scheduler.split("://", 1)[1].rpartition(":")
+        try:  # a refused or unroutable address fails here at once, not after Dask's timeout
+            socket.create_connection((host, int(port)), timeout=2.0).close()
+        except OSError as exc:
+            raise InputError(
+                f"--scheduler {scheduler!r}: cannot connect ({exc.strerror or exc}); "
+                "allowed: the address of a running Dask scheduler"
+            ) from None
+        try:
+            client = Client(scheduler, timeout="5s")
+        except (OSError, TimeoutError) as exc:
+            raise InputError(
+                f"--scheduler {scheduler!r}: cannot connect ({_one_line(exc)}); "
+                "allowed: the address of a running Dask scheduler"
+            ) from None
+        with client:
+            yield client
+        return
+    n = max(1, min(workers or os.cpu_count() or 1, n_tasks))
+    with (
+        LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield client
+
+
+def _execute(client, runs: Sequence[RunSpec], out: Path, save_signals: bool, bar: Progress) -> int:
+    """Submit ``runs``; write each part as its result arrives. Returns the number failed."""
+    import uuid
+
+    from distributed import as_completed
+
+    tag = uuid.uuid4().hex[:8]
+    futures = {
+        client.submit(
+            run_one,
+            r.scenario,
+            r.condition,
+            r.mode,
+            save_signals,
+            key=f"humads-run-{r.run_id[:16]}-{tag}",
+            pure=False,
+        ): r
+        for r in runs
+    }
+    failed = 0
+    try:
+        for fut in as_completed(futures):
+            stop.check()  # a Ctrl-C Python swallowed (io/stop.py) ends the sweep here
+            r = futures.pop(fut)
+            try:
+                res = fut.result()
+            except Exception as exc:  # the worker died (KilledWorker), cancelled, comm error
+                res = {"status": "failed", "error": _one_line(exc)}
+            fut.release()
+            write_part(out, r, res)
+            failed += res["status"] != "ok"
+            bar.update(res["status"] == "ok", f"{r.condition} {r.mode} {r.run_id[:12]}")
+    finally:
+        if futures:
+            client.cancel(list(futures))
+    return failed
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    """What one sweep invocation did: planned, skipped, run, failed, files."""
+
+    out: Path
+    n_planned: int
+    #: Runs already done (status ok) before this invocation.
+    n_skipped: int
+    #: Runs executed by this invocation, and how many of them failed.
+    n_run: int
+    n_failed: int
+    #: Planned runs still without a successful result after this invocation.
+    n_not_ok: int
+    wall_time_s: float
+    files: tuple[Path, ...]
+
+    def summary(self) -> dict[str, Any]:
+        """The outcome as ``--json`` prints it."""
+        return {
+            "out": str(self.out),
+            "planned": self.n_planned,
+            "skipped": self.n_skipped,
+            "run": self.n_run,
+            "failed": self.n_failed,
+            "not_ok": self.n_not_ok,
+            "wall_time_s": self.wall_time_s,
+            "files": [str(p) for p in self.files],
+        }
+
+
+def _done(rec: RunRecord | None, save_signals: bool) -> bool:
+    return rec is not None and rec.ok and (rec.has_signals or not save_signals)
+
+
+def _file_attrs(spec, base, save_signals: bool) -> dict[str, Any]:
+    vers = {}
+    for lib in ("dask", "distributed"):
+        try:
+            vers[lib] = metadata.version(lib)
+        except metadata.PackageNotFoundError:
+            vers[lib] = "not installed"
+    return {
+        "seed": spec.sample.seed if spec.sample else -1,
+        "dt_s": base.simulation.dt_s,
+        "base_scenario": json.dumps(to_jsonable(base), sort_keys=True),
+        "save_signals": save_signals,
+        "dask_versions": json.dumps(vers),
+    }
+
+
+def run_sweep(
+    spec_path: str | Path,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    save_signals: bool = False,
+    plots: bool = True,
+    max_runs: int | None = None,
+    progress: bool = True,
+) -> SweepOutcome:
+    """Run (or resume) the sweep of ``spec_path`` into folder ``out``."""
+    t0 = time.perf_counter()
+    if scheduler is not None and not _SCHEDULER_RE.match(scheduler):
+        raise InputError(f"--scheduler {quote(scheduler)} is invalid: allowed: tcp://HOST:PORT")
+    if workers is not None and scheduler is not None:
+        raise InputError("--workers and --scheduler exclude each other: give one")
+    spec = load_sweep_spec(spec_path)
+    base = base_scenario(spec)
+    runs = plan(spec, base)
+    with output_folder(out, tmp_dirs=(PARTS_DIR, PLOTS_DIR)) as out_dir:
+        parts = out_dir / PARTS_DIR
+        if parts.exists() and not parts.is_dir():
+            raise InputError(
+                f"--out {quote(str(out_dir))}: {PARTS_DIR} is not a folder; allowed: an output "
+                "folder whose sweep.parts is the folder of part files (or absent)"
+            )
+        parts.mkdir(exist_ok=True)
+        return _run_locked(
+            spec,
+            base,
+            runs,
+            out_dir,
+            workers,
+            scheduler,
+            save_signals,
+            plots,
+            max_runs,
+            progress,
+            t0,
+        )
+
+
+#: Start-up of Dask on this machine class: a LocalCluster of two spawned worker processes up
+#: (about 1 s), and each worker's first run, which imports Pinocchio and numba and builds the
+#: models (about 3 s more); measured in docs/performance.md.
+DASK_START_S = 4.0
+#: Projected work (in one process) below which a sweep without --workers/--scheduler runs on
+#: this machine without Dask: twice Dask's start-up, the point where two Dask workers would
+#: first finish sooner than this process alone. Above it Dask's start-up is small against the
+#: work, its nanny replaces a worker that dies, and the work can go to another machine.
+LOCAL_WORK_S = 2.0 * DASK_START_S
+
+
+def _run_here(
+    runs: Sequence[RunSpec], out: Path, save_signals: bool, bar: Progress, budget_s: float
+) -> tuple[int, list[RunSpec]]:
+    """Run on this machine without Dask while the runs left are projected to take at most
+    ``budget_s`` in one process; the rest is for Dask.
+
+    Each run goes to a forked child of its own, one per core at a time (``io.forked.
+    fork_each``): a plug-in that crashes its process fails its own run only, with one line
+    saying how the process died. The models of the first run are built here first, so the
+    children inherit them with the compiled code. After each result the projection is the
+    median simulation time of the runs done times the runs not started, plus that set-up
+    time times the models they still need; once it exceeds ``budget_s`` no run starts here.
+    Each result is written as it comes, as on the Dask path. Returns the number failed and the
+    runs left for Dask (all of them when this process cannot fork).
+    """
+    from humads_pin.core.forked import can_fork, fork_each
+    from humads_pin.sim.loop import Models
+
+    if not runs or not can_fork():
+        return 0, list(runs)
+    keys = {r.run_id: Models.cache_key(r.scenario) for r in runs if r.scenario is not None}
+    t0 = time.perf_counter()
+    first = runs[0].scenario
+    if first is not None:
+        with contextlib.suppress(Exception):  # a model that cannot be built: the run says why
+            _models_for(first)
+    setup_s = time.perf_counter() - t0
+    walls: list[float] = []
+    failed = 0
+    n = min(os.cpu_count() or 1, len(runs))
+    n_started = 0
+
+    starts: dict[str, float] = {}
+
+    def done(r: RunSpec, res: dict[str, Any] | None, error: str) -> None:
+        nonlocal failed
+        if res is None:  # its process died: the time it had counts
+            res = {
+                "status": "failed",
+                "error": f"{error} (run {r.condition} {r.mode})",
+                "wall_time_s": time.perf_counter() - starts[r.run_id],
+            }
+        write_part(out, r, res)
+        walls.append(float(res.get("wall_time_s", math.inf)))
+        failed += res["status"] != "ok"
+        bar.update(res["status"] == "ok", f"{r.condition} {r.mode} {r.run_id[:12]}")
+
+    def more() -> bool:  # asked by fork_each right before it starts the next run
+        nonlocal n_started
+        stop.check()  # a Ctrl-C Python swallowed (io/stop.py) ends the sweep here
+        if walls:
+            left = runs[n_started:]
+            new_models = len({keys.get(r.run_id, "") for r in left} - set(_MODELS))
+            go = sorted(walls)[len(walls) // 2] * len(left) + setup_s * new_models <= budget_s
+        else:  # nothing timed yet: one run per core
+            go = n_started < n
+        if go:
+            starts[runs[n_started].run_id] = time.perf_counter()
+            n_started += 1
+        return go
+
+    def one(r: RunSpec) -> dict[str, Any]:
+        return run_one(r.scenario, r.condition, r.mode, save_signals)
+
+    rest = fork_each(runs, one, n, done, more)
+    return failed, rest
+
+
+def _run_locked(
+    spec, base, runs, out, workers, scheduler, save_signals, plots, max_runs, progress, t0
+) -> SweepOutcome:
+    records = read_records(out, runs)
+    skipped = sum(_done(records.get(r.run_id), save_signals) for r in runs)
+    todo = [r for r in runs if not _done(records.get(r.run_id), save_signals)]
+    if max_runs is not None:
+        todo = todo[:max_runs]
+    sims = [r for r in todo if r.scenario is not None]
+    # Without --workers or --scheduler a sweep starts here and hands the runs left to a local
+    # Dask cluster once they are projected to outlast its start-up (a 20-run sweep of 0.05 s
+    # runs never starts one); with either option every run goes to Dask.
+    here = workers is None and scheduler is None
+    failed = 0
+    finished = False
+    with contextlib.ExitStack() as cluster:
+        # Connect first: a bad --scheduler fails before anything is written.
+        client = (
+            cluster.enter_context(dask_client(workers, scheduler, len(sims)))
+            if (sims and not here)
+            else None
+        )
+        if any(r.scenario.simulation.engine == "compiled" for r in sims):
+            from humads_pin.sim.loop import warm_up_compiled
+
+            # Compile (or load numba's on-disk cache) here, before the progress bar and the
+            # first task: the workers then load the cached code instead of each compiling it.
+            warm_up_compiled(verbose=progress)
+        bar = Progress(len(todo), progress)
+        try:
+            for r in (r for r in todo if r.scenario is None):  # invalid combination: no simulation
+                write_part(out, r, {"status": "failed", "error": r.error})
+                failed += 1
+                bar.update(False, f"{r.condition} {r.mode} {r.run_id[:12]}")
+            rest = sims
+            if here and rest:
+                n_failed, rest = _run_here(rest, out, save_signals, bar, LOCAL_WORK_S)
+                failed += n_failed
+                if rest:
+                    bar.note(f"starting Dask for the {len(rest)} runs left")
+                    client = cluster.enter_context(dask_client(None, None, len(rest)))
+            if rest:
+                failed += _execute(client, rest, out, save_signals, bar)
+            finished = True
+        finally:
+            bar.close()
+            # A second Ctrl-C waits until the combined files stand (then stops the command).
+            with stop_signals_held():
+                records = read_records(out, runs)
+                files = [
+                    rebuild_combined(
+                        out, spec, runs, _file_attrs(spec, base, save_signals), records
+                    ),
+                    write_csv(out, spec, runs, records),
+                ]
+    # The cluster is down before the plots: they need none of it.
+    if finished and plots:
+        # Nothing new since the last call (a resume that ran nothing): the plots on disk
+        # already show these records, and only those missing (an interrupted drawing) are
+        # drawn; redrawing dozens of figures is most of the time.
+        files += write_plots(out, spec, runs, records, missing_only=bar.done == 0)
+    not_ok = sum(not (records.get(r.run_id) and records[r.run_id].ok) for r in runs)
+    return SweepOutcome(
+        out, len(runs), skipped, bar.done, failed, not_ok, time.perf_counter() - t0, tuple(files)
+    )
+
+
+def dry_run(spec_path: Path, out: Path, save_signals: bool) -> list[dict[str, Any]]:
+    """The planned runs and their state (done, pending, failed), without running any."""
+    spec = load_sweep_spec(spec_path)
+    runs = plan(spec, base_scenario(spec))
+    records = read_records(out, runs) if out.is_dir() else {}
+    rows = []
+    for r in runs:
+        rec = records.get(r.run_id)
+        state = (
+            "done"
+            if _done(rec, save_signals)
+            else ("nosignal" if rec and rec.ok else (rec.status if rec else "pending"))
+        )
+        rows.append(
+            {
+                "run_id": r.run_id,
+                "state": state,
+                "condition": r.condition,
+                "mode": r.mode,
+                **r.value_dict,
+            }
+        )
+    return rows

@@ -1,1 +1,0 @@
-"""Input and output files: HDF5 results with provenance, the one checker of TOML inputs."""

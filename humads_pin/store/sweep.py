@@ -1,0 +1,506 @@
+"""Sweep results on disk, designed so that no interruption loses a finished run or leaves a
+corrupt file (docs/sweeps.md).
+
+Layout of the output folder::
+
+    sweep.parts/<run_id>.h5   journal: one small HDF5 file per finished run (ok or failed)
+    sweep.h5                  every planned run that has a part, one group per run id
+    sweep.csv                 one row per planned run (pending runs too)
+    plots/<metric>.png        each metric against each varied parameter
+
+Only the driver process writes. A part is written under a temporary name and renamed when
+complete (``results.atomic_path``), so it either exists whole or not at all; ``sweep.h5``,
+``sweep.csv`` and the plots are derived from the parts and rebuilt the same way at the end of a
+sweep and when it is interrupted. A killed sweep therefore leaves the previous ``sweep.h5``
+intact plus the parts of every run finished since; the next invocation skips them.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import json
+import math
+import textwrap
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from humads_pin.scenario.sweep_spec import RunSpec, SweepSpec
+from humads_pin.sim.result import SIGNALS
+from humads_pin.store.hdf5 import (
+    Signal,
+    atomic_path,
+    provenance,
+    remove_temporaries,
+    verify_datasets,
+    write_hdf5,
+)
+
+PARTS_DIR = "sweep.parts"
+COMBINED = "sweep.h5"
+SUMMARY_CSV = "sweep.csv"
+PLOTS_DIR = "plots"
+#: Part-file provenance copied onto each run group of the combined file.
+_PART_PROVENANCE = ("humads_pin_version", "git_revision", "created_utc")
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """What a part file says about a finished run (signals are not loaded)."""
+
+    run_id: str
+    status: str
+    error: str
+    metrics: dict[str, Any] = field(default_factory=dict)
+    wall_time_s: float = math.nan
+    has_signals: bool = False
+
+    @property
+    def ok(self) -> bool:
+        """Whether the run finished successfully."""
+        return self.status == "ok"
+
+
+def part_path(out: Path, run_id: str) -> Path:
+    """Path of a run's part file in the sweep's journal folder."""
+    return out / PARTS_DIR / f"{run_id}.h5"
+
+
+def write_part(out: Path, run: RunSpec, result: Mapping[str, Any]) -> Path:
+    """Write one finished run's part file atomically (``result``: see sweep.run_one)."""
+    grp: dict[str, Any] = {
+        "run_id": run.run_id,
+        "status": result["status"],
+        "error": result.get("error", ""),
+        "condition": run.condition,
+        "mode": run.mode,
+        "parameters": {k: (int(v) if isinstance(v, bool) else v) for k, v in run.values},
+        "metrics": {
+            k: (int(v) if isinstance(v, bool) else float(v))
+            for k, v in result.get("metrics", {}).items()
+        },
+        "scenario": run.scenario if run.scenario is not None else "null",
+        "warnings": json.dumps(result.get("warnings", [])),
+    }
+    for k in ("wall_time_s", "sim_time_s", "dt_s", "log_every", "worker"):
+        if k in result:
+            grp[k] = result[k]
+    for k in ("joint_names", "nominal_joint_torque_nm"):
+        if k in result:
+            grp[k] = list(result[k])
+    if result.get("signals"):
+        grp["signals"] = {
+            k: Signal(v, SIGNALS[k][0], SIGNALS[k][1]) if k in SIGNALS else Signal(v, "")
+            for k, v in result["signals"].items()
+        }
+    params = {
+        "run_id": run.run_id,
+        "condition": run.condition,
+        "mode": run.mode,
+        "values": dict(run.values),
+        "scenario": run.scenario,
+    }
+    return write_hdf5(part_path(out, run.run_id), {"run": grp}, params)
+
+
+def read_records(out: Path, runs: Sequence[RunSpec]) -> dict[str, RunRecord]:
+    """Records of the planned runs that have a readable part file."""
+    import h5py
+    import numpy as np
+
+    recs = {}
+    for r in runs:
+        p = part_path(out, r.run_id)
+        if not p.is_file():
+            continue
+        try:
+            with h5py.File(p, "r") as f:
+                g = f["run"]
+                # A part counts only if every byte of it reads back and matches its checksum.
+                verify_datasets(g)
+                # Booleans are stored as integers, every other metric as a float.
+                metrics = {
+                    k: (bool(v) if isinstance(v, np.integer) else float(v))
+                    for k, v in g["metrics"].attrs.items()
+                }
+                recs[r.run_id] = RunRecord(
+                    r.run_id,
+                    str(g.attrs["status"]),
+                    str(g.attrs.get("error", "")),
+                    metrics,
+                    float(g.attrs.get("wall_time_s", math.nan)),
+                    "signals" in g,
+                )
+        except (OSError, KeyError):
+            continue  # unreadable or damaged part: the run counts as not done (re-run)
+    return recs
+
+
+def rebuild_combined(
+    out: Path,
+    spec: SweepSpec,
+    runs: Sequence[RunSpec],
+    attrs: Mapping[str, Any],
+    records: Mapping[str, RunRecord],
+) -> Path:
+    """Write ``sweep.h5`` atomically from the verified parts (``records``) of the planned runs;
+    a run without a record (no part, or a damaged one) counts as pending."""
+    import h5py
+
+    final = out / COMBINED
+    n = {"ok": 0, "failed": 0, "pending": 0}
+    with atomic_path(final) as tmp, h5py.File(tmp, "w") as f:
+        for k, v in provenance().items():
+            f.attrs[k] = v
+        f.attrs["parameters"] = json.dumps(spec.describe(), sort_keys=True)
+        f.attrs["spec_toml"] = spec.text
+        f.attrs["spec_path"] = str(spec.path)
+        f.attrs["run_ids"] = json.dumps([r.run_id for r in runs])
+        for k, v in attrs.items():
+            f.attrs[k] = v
+        grp = f.create_group("runs")
+        for r in runs:
+            p = part_path(out, r.run_id)
+            if r.run_id not in records:
+                n["pending"] += 1
+                continue
+            try:
+                with h5py.File(p, "r") as src:
+                    src.copy(src["run"], grp, name=r.run_id)
+                    g = grp[r.run_id]
+                    for k in _PART_PROVENANCE:
+                        if k in src.attrs:
+                            g.attrs[f"computed_{k}"] = src.attrs[k]
+                    n["ok" if g.attrs["status"] == "ok" else "failed"] += 1
+            except (OSError, KeyError):
+                n["pending"] += 1
+        f.attrs["n_planned"] = len(runs)
+        for state, count in n.items():
+            f.attrs[f"n_{state}"] = count
+        f.attrs["complete"] = n["pending"] == 0
+    return final
+
+
+def metric_keys(records: Mapping[str, RunRecord]) -> list[str]:
+    """Every metric key found in the records, in first-seen order."""
+    keys: list[str] = []
+    for rec in records.values():
+        keys += [k for k in rec.metrics if k not in keys]
+    return keys
+
+
+def write_csv(
+    out: Path, spec: SweepSpec, runs: Sequence[RunSpec], records: Mapping[str, RunRecord]
+) -> Path:
+    """One row per planned run: id, status, condition, mode, varied values, metrics, error."""
+    mkeys = metric_keys(records)
+    head = [
+        "run_id",
+        "status",
+        "condition",
+        "mode",
+        *spec.parameter_names,
+        *mkeys,
+        "wall_time_s",
+        "error",
+    ]
+    final = out / SUMMARY_CSV
+    with atomic_path(final) as tmp, open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(head)
+        for r in runs:
+            rec = records.get(r.run_id)
+            m = rec.metrics if rec else {}
+            w.writerow(
+                [
+                    r.run_id,
+                    rec.status if rec else "pending",
+                    r.condition,
+                    r.mode,
+                    *(v for _, v in r.values),
+                    *(m.get(k, "") for k in mkeys),
+                    f"{rec.wall_time_s:.3f}" if rec else "",
+                    rec.error if rec else "",
+                ]
+            )
+    return final
+
+
+_MARKERS = {"tense": "o", "relaxed": "s", "hands_off": "^"}
+
+#: Unit suffixes of parameter and metric keys (longest first) and how an axis shows them.
+_UNITS = tuple(
+    sorted(
+        (
+            ("_nms_per_rad", "N m s/rad"),
+            ("_kg_per_m3", "kg/m^3"),
+            ("_pct_per_m", "%/m"),
+            ("_per_s2", "1/s^2"),
+            ("_per_s", "1/s"),
+            ("_per_m", "1/m"),
+            ("_mps2", "m/s^2"),
+            ("_pct", "%"),
+            ("_deg", "deg"),
+            ("_nm_per_rad", "N m/rad"),
+            ("_n_per_m", "N/m"),
+            ("_ns_per_m", "N s/m"),
+            ("_rad_per_m", "rad/m"),
+            ("_kgm2", "kg m^2"),
+            ("_nms", "N m s"),
+            ("_mps", "m/s"),
+            ("_rad", "rad"),
+            ("_kg", "kg"),
+            ("_nm", "N m"),
+            ("_hz", "Hz"),
+            ("_m", "m"),
+            ("_n", "N"),
+            ("_s", "s"),
+        ),
+        key=lambda unit: -len(unit[0]),
+    )
+)
+
+
+def pretty_label(key: str) -> str:
+    """``ads.gain_nm_per_rad`` -> ``ads gain [N m/rad]``: words and the unit of a key."""
+    for suffix, unit in _UNITS:
+        if key.endswith(suffix):
+            return f"{key[: -len(suffix)].replace('.', ' ').replace('_', ' ')} [{unit}]"
+    return key.replace(".", " ").replace("_", " ")
+
+
+def plotted_metrics(ok: Sequence[RunRecord]) -> tuple[list[str], list[str]]:
+    """The numeric metrics worth a figure, and those left out because they do not vary: every
+    run has the same value (e.g. the nominal-posture torques in a sweep of ADS parameters)."""
+    keys: list[str] = []
+    constant: list[str] = []
+    for k in metric_keys({r.run_id: r for r in ok}):
+        vals = [rec.metrics.get(k, math.nan) for rec in ok]
+        if any(isinstance(v, bool) for v in vals):
+            continue
+        finite = {v for v in vals if math.isfinite(v)}
+        # No variation: one value in every run, or no finite value at all (a mix of values
+        # and NaN does vary: it shows where a metric is undefined).
+        same = not finite or (len(finite) == 1 and all(math.isfinite(v) for v in vals))
+        (constant if same else keys).append(k)
+    return keys, constant
+
+
+#: Shades of the values of the other grid parameters in a panel: lightest (smallest) .. full.
+_SHADE_MIN = 0.3
+#: Resolution of the sweep's plots [dots per inch]: dozens of diagnostic figures, kept quick.
+_PLOT_DPI = 90
+#: At most this many entries in a panel's key of shades (evenly spaced when there are more).
+_SHADE_KEYS = 8
+
+
+def _shade(colour: str, level: float) -> tuple[float, float, float]:
+    """``colour`` mixed with white: ``level`` 1 is the colour itself, 0 is ``_SHADE_MIN`` of it."""
+    from matplotlib.colors import to_rgb
+
+    w = _SHADE_MIN + (1.0 - _SHADE_MIN) * level
+    return tuple(1.0 - w * (1.0 - c) for c in to_rgb(colour))  # type: ignore[return-value]
+
+
+def write_plots(
+    out: Path,
+    spec: SweepSpec,
+    runs: Sequence[RunSpec],
+    records: Mapping[str, RunRecord],
+    processes: int | None = None,
+    missing_only: bool = False,
+) -> list[Path]:
+    """One PNG per numeric metric that varies, one panel per varied parameter.
+
+    Colour is the condition, the marker the driver mode, and the shade of a line the values
+    of the other grid parameters it holds fixed (lighter: smaller; each panel has a key). Runs
+    of sampled axes are drawn as points. Metrics with one value in every run are left out
+    (``plotted_metrics``); ``missing_only`` draws only those not on disk. The figures are
+    drawn by ``processes`` forked processes (default: one
+    per core, ``io.forked``), each building its figure once and changing only data and labels
+    from metric to metric: every panel has the same lines, and building a figure costs as much
+    as drawing it.
+    """
+    from humads_pin.core.forked import run_split
+
+    if not spec.axes:
+        return []
+    ok = [(r, records[r.run_id]) for r in runs if r.run_id in records and records[r.run_id].ok]
+    keys, _constant = plotted_metrics([rec for _, rec in ok])
+    folder = out / PLOTS_DIR
+    paths = [folder / f"{key}.png" for key in keys]
+    if missing_only:  # the records did not change: keep the plots already drawn from them
+        keys = [k for k, p in zip(keys, paths, strict=True) if not p.is_file()]
+    if not keys:
+        return paths
+    folder.mkdir(exist_ok=True)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot  # noqa: F401  (imported once here, inherited by the forks)
+
+    run_split(
+        keys,
+        lambda chunk: _draw_plots(folder, spec, ok, chunk),
+        processes,
+        functools.partial(remove_temporaries, folder),  # what a killed drawer left
+    )
+    return paths
+
+
+def _draw_plots(
+    folder: Path,
+    spec: SweepSpec,
+    ok: Sequence[tuple[RunSpec, RunRecord]],
+    keys: Iterable[str],
+    blit: bool = True,
+) -> None:
+    """Draw the figures of ``keys`` into ``folder`` (see ``write_plots``); ``blit=False`` draws
+    each figure whole, the reference the tests hold the blitted figures to."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.image
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.lines import Line2D
+
+    from humads_pin.plots.study import COLOURS
+    from humads_pin.scenario.conditions import CONDITIONS
+
+    points_only = any(a.sampled for a in spec.axes)
+    grid_axes = [a for a in spec.axes if not a.sampled]
+    n = len(spec.axes)
+    has_key = len(grid_axes) > 1 or (len(grid_axes) == 1 and n > 1)
+    # Sizes in inches: the title, then the legend of conditions and modes in rows of its own
+    # (as many columns as fit), the panels (2.4 in high), the x labels.
+    pairs = list(dict.fromkeys((r.condition, r.mode) for r, _ in ok))
+    width = (5.8 if has_key else 4.6) * n
+    ncols = max(1, min(len(pairs), int(width // 1.6)))
+    rows = math.ceil(len(pairs) / ncols)
+    title_in, row_in, panels_in, bottom_in = 0.35, 0.2, 2.4, 0.55
+    height = title_in + rows * row_in + 0.2 + panels_in + bottom_in
+    fig, axes = plt.subplots(1, n, figsize=(width, height), squeeze=False)
+    # Per panel: (axes, [(line, records in x order)]).
+    panels: list[tuple[Any, list[tuple[Any, list[RunRecord]]]]] = []
+    for ax, axis in zip(axes[0], spec.axes, strict=True):
+        others = [a.name for a in grid_axes if a is not axis]
+        groups: dict[tuple, list[tuple[float, RunRecord]]] = {}
+        for r, rec in ok:
+            v = r.value_dict
+            fixed = tuple(v[o] for o in others)
+            # Each group is one line: a condition and mode at fixed values of the other grid
+            # parameters (a sampled run is a point of its own).
+            g = (r.condition, r.mode, fixed, r.run_id if points_only else "")
+            groups.setdefault(g, []).append((v[axis.name], rec))
+        levels = sorted({g[2] for g in groups})
+        lines = []
+        for g, pts in groups.items():
+            pts.sort(key=lambda p: p[0])
+            level = levels.index(g[2]) / (len(levels) - 1) if len(levels) > 1 else 1.0
+            (ln,) = ax.plot(
+                [p[0] for p in pts],
+                [math.nan] * len(pts),
+                marker=_MARKERS.get(g[1], "o"),
+                ms=4,
+                lw=0 if points_only or len(pts) == 1 else 0.9,
+                color=_shade(COLOURS.get(g[0], "k"), level),
+            )
+            lines.append((ln, [p[1] for p in pts]))
+        if axis.scale == "log":
+            ax.set_xscale("log")
+        ax.set_xlabel(pretty_label(axis.name))
+        ax.grid(alpha=0.3)
+        if others and len(levels) > 1:
+            step = max(1, math.ceil(len(levels) / _SHADE_KEYS))
+            shown = [*levels[::step][: _SHADE_KEYS - 1], levels[-1]]
+            shown = list(dict.fromkeys(shown))
+            ax.legend(
+                [
+                    Line2D([], [], color=_shade("0.15", levels.index(f) / (len(levels) - 1)))
+                    for f in shown
+                ],
+                [", ".join(f"{x:g}" for x in f) for f in shown],
+                title="shade: "
+                + "\n".join(textwrap.fill(pretty_label(o), 22) for o in others)
+                + ("" if len(shown) == len(levels) else f"\n({len(shown)} of {len(levels)})"),
+                title_fontsize=6,
+                fontsize=6,
+                loc="upper left",
+                bbox_to_anchor=(1.01, 1.0),
+                frameon=False,
+            )
+        panels.append((ax, lines))
+    # Margins in inches (a key of shades needs ~1.3 in right of its panel), as fractions.
+    left_in, right_in, gap_in = 0.65, (1.35 if has_key else 0.45), (2.0 if has_key else 0.75)
+    fig.legend(
+        [
+            Line2D([], [], color=COLOURS.get(c, "k"), marker=_MARKERS.get(m, "o"), ms=4)
+            for c, m in pairs
+        ],
+        [f"{CONDITIONS[c].label} {m}" for c, m in pairs],
+        fontsize=7,
+        loc="upper left",
+        bbox_to_anchor=(0.05 / width, 1.0 - title_in / height),
+        ncols=ncols,
+        frameon=False,
+        borderaxespad=0.0,
+    )
+    title = fig.suptitle("", fontsize=10, x=0.1 / width, y=1.0 - 0.08 / height, ha="left", va="top")
+    panel_in = (width - left_in - right_in - (n - 1) * gap_in) / n
+    fig.subplots_adjust(
+        left=left_in / width,
+        right=1.0 - right_in / width,
+        bottom=bottom_in / height,
+        top=1.0 - (title_in + rows * row_in + 0.2) / height,
+        wspace=gap_in / panel_in,
+    )
+    # Only the lines, the y axes (ticks, grid, label) and the title change from metric to
+    # metric: the rest (x axes, keys, legend, spines) is drawn once and restored for each
+    # figure, the standard blitting of an Agg canvas (a full draw of each figure costs twice).
+    dynamic = [title, *(ax.yaxis for ax, _ in panels), *(ln for _, ls in panels for ln, _ in ls)]
+    fig.set_dpi(_PLOT_DPI)
+    try:
+        for artist in dynamic:
+            artist.set_animated(blit)
+        # The x limits of the static layer: from every run's x (finite stand-in y values).
+        for ax, lines in panels:
+            for ln, recs in lines:
+                ln.set_ydata([0.0] * len(recs))
+            ax.relim()
+            ax.autoscale_view()
+        fig.canvas.draw()
+        static = fig.canvas.copy_from_bbox(fig.bbox)  # type: ignore[attr-defined]
+        for key in keys:
+            fig.canvas.restore_region(static)  # type: ignore[attr-defined]
+            for ax, lines in panels:
+                for ln, recs in lines:
+                    ln.set_ydata([rec.metrics.get(key, math.nan) for rec in recs])
+                ax.set_ylabel(pretty_label(key))
+                ax.relim()
+                ax.autoscale_view(scalex=False)
+                if blit:
+                    ax.draw_artist(ax.yaxis)
+                    for ln, _ in lines:
+                        ax.draw_artist(ln)
+            title.set_text(f"{spec.name}: {pretty_label(key)}")
+            if blit:
+                fig.draw_artist(title)
+            else:
+                fig.canvas.draw()
+            with atomic_path(folder / f"{key}.png") as tmp:
+                # What savefig does with the canvas it has just drawn (same bytes).
+                matplotlib.image.imsave(
+                    tmp,
+                    np.asarray(fig.canvas.buffer_rgba()),  # type: ignore[attr-defined]
+                    format="png",
+                    dpi=_PLOT_DPI,
+                    metadata={
+                        "Software": f"Matplotlib version{matplotlib.__version__}, "
+                        "https://matplotlib.org/"
+                    },
+                )
+    finally:
+        plt.close(fig)

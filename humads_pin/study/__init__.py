@@ -1,1 +1,0 @@
-"""Studies: scenario, conditions, the closed loop, metrics, report, figures, result files."""

@@ -1,1 +1,0 @@
-"""Vehicle dynamics (paper II.E): the bicycle model."""
