@@ -223,7 +223,8 @@ def closed_loop_rtfs(model, m, repeats: int) -> None:
 
     from humads_pin.scenario.conditions import CONDITIONS, STUDY_CONDITIONS
     from humads_pin.scenario.scenario import ENGINES, load_scenario
-    from humads_pin.sim.loop import Models, simulate
+    from humads_pin.sim.loop import simulate
+from humads_pin.sim.models import Models
 
     ENGINES["mujoco"] = lambda plant, table, gains: MujocoCore(m, plant, table, gains)
     base = load_scenario()

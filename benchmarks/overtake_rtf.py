@@ -15,7 +15,8 @@ from _common import header
 
 from humads_pin.scenario.conditions import CONDITIONS
 from humads_pin.scenario.scenario import load_scenario
-from humads_pin.sim.loop import Models, simulate
+from humads_pin.sim.loop import simulate
+from humads_pin.sim.models import Models
 
 
 def main() -> None:

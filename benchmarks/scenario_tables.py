@@ -12,7 +12,7 @@ from pathlib import Path
 from humads_pin.analysis.score import score_run
 from humads_pin.experiments.study import run
 from humads_pin.scenario.scenario import load_scenario
-from humads_pin.sim.loop import Models
+from humads_pin.sim.models import Models
 
 KEYS = (
     "peak_lateral_error_m",

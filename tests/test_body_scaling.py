@@ -67,7 +67,7 @@ def _shoulder_gravity_closed_form(model, q) -> float:
 
 def test_heavier_driver_has_the_larger_shoulder_gravity_torque():
     from humads_pin.scenario.scenario import load_scenario
-    from humads_pin.sim.loop import Models
+    from humads_pin.sim.models import Models
 
     sc = load_scenario()
     torques = []
@@ -109,7 +109,7 @@ def test_seat_placement_keeps_the_farthest_grip_reachable(body):
 
 def test_scenario_body_table_and_cache_key(tmp_path):
     from humads_pin.scenario.scenario import load_scenario
-    from humads_pin.sim.loop import Models
+    from humads_pin.sim.models import Models
 
     f = tmp_path / "s.toml"
     f.write_text('[body]\nstature_m = 1.6\nmass_kg = 55.0\nsex = "female"\n')

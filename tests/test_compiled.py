@@ -174,7 +174,7 @@ def test_engines_agree_in_the_closed_loop(default_scenario):
     import dataclasses
 
     from humads_pin.experiments.study import run_one
-    from humads_pin.sim.loop import Models
+    from humads_pin.sim.models import Models
 
     models = Models(default_scenario)  # the same for both engines (engine is not in the key)
     ref_sc = dataclasses.replace(

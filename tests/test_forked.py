@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from humads_pin.io import forked
+from humads_pin.core import forked
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux")
 

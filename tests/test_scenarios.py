@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from humads_pin.blocks.ads.protocol import AdsObservation, make_assist
+from humads_pin.blocks.ads.protocol import AdsObservation
+from humads_pin.blocks.ads.registry import make_assist
 from humads_pin.blocks.ads.yielding import YieldingAds
 from humads_pin.blocks.reasoning import ReasoningParams, TaskReasoning
 from humads_pin.blocks.road import Arc, Straight
@@ -163,7 +164,7 @@ def test_bad_speed_is_exit_2_and_nothing_written(tmp_path):
 def test_dlc_tense_driver_faster_entry_never_hits_fewer_cones():
     from humads_pin.analysis.score import score_run
     from humads_pin.experiments.study import run
-    from humads_pin.sim.loop import Models
+    from humads_pin.sim.models import Models
 
     sc = load_scenario("iso3888_1")
     models = Models(sc)
@@ -181,7 +182,7 @@ def test_distracted_driver_drifts_at_the_set_rate_and_the_assist_stops_it():
     from humads_pin.analysis.metrics import lateral_error_m
     from humads_pin.analysis.score import score_run
     from humads_pin.experiments.study import run
-    from humads_pin.sim.loop import Models
+    from humads_pin.sim.models import Models
 
     sc = load_scenario("lane_departure")
     models = Models(sc)

@@ -1,11 +1,12 @@
-"""Tables of the overtaking study: Table III and the peak lateral errors, beside the paper's."""
+"""Tables of the overtaking study: Table III and the peak lateral errors, beside the paper's
+(Markdown text; store/report.py writes them to files with the figures)."""
 
 from __future__ import annotations
 
-import functools
 import math
-from collections.abc import Iterable, Sequence
-from pathlib import Path
+from collections.abc import Sequence
+
+from scipy.stats import spearmanr
 
 from humads_pin.analysis.metrics import (
     NOT_PAPER_SCENARIO,
@@ -40,8 +41,6 @@ def table3_spearman(runs: Sequence[RunResult]) -> dict[str, float] | None:
     Returns:
         Metric key -> rho (dimensionless), for every row of ``TABLE3_ROWS``, or None.
     """
-    from scipy.stats import spearmanr
-
     by = {(r.condition, r.mode): r for r in runs}
     cols = [(c, m) for c in STUDY_CONDITIONS for m in MODES]
     if not all(c in by for c in cols) or not uses_paper_scenario(runs):
@@ -129,44 +128,3 @@ def lateral_error_markdown(runs: Sequence[RunResult]) -> str:
     if not show_paper:
         lines += ["", NOT_PAPER_SCENARIO]
     return "\n".join(lines) + "\n"
-
-
-def write_report(runs: list[RunResult], out: Path, figures: bool = True) -> list[Path]:
-    """table3.md and the figures of a study (after its HDF5 file, so plots never lose runs)."""
-    from humads_pin.store.hdf5 import atomic_path, remove_temporaries, save_figure
-
-    tables = (
-        "# Overtaking study: humads-pin vs paper\n\n## Peak values\n\n"
-        + lateral_error_markdown(runs)
-        + "\n## Table III\n\n"
-        + table3_markdown(runs)
-    )
-    md = out / "table3.md"
-    with atomic_path(md) as tmp:
-        tmp.write_text(tables)
-    written = [md]
-    if figures:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt  # imported here once, inherited by the forks
-
-        from humads_pin.core.forked import default_processes, run_split
-        from humads_pin.plots.study import FIGURES
-
-        def draw(names: Iterable[str]) -> None:
-            for name in names:
-                fig = FIGURES[name](runs)
-                save_figure(fig, out / name)
-                plt.close(fig)
-
-        # Each figure takes 0.3-0.8 s (9 runs of 4400 samples): two per process at least.
-        names = list(FIGURES)
-        run_split(
-            names,
-            draw,
-            default_processes(len(names), min_per_process=2),
-            functools.partial(remove_temporaries, out),
-        )
-        written += [out / name for name in names]
-    return written

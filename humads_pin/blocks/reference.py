@@ -22,12 +22,15 @@ import csv
 import functools
 import math
 from bisect import bisect_right
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 from scipy.interpolate import CubicSpline, PPoly
 
+from humads_pin.blocks.reasoning import PathDeviation
 from humads_pin.core.errors import InputError, check_positive
 from humads_pin.core.table import read_numeric_csv
 
@@ -358,3 +361,98 @@ def load_reference_csv(path: str | Path, *, min_span_s: float) -> ReferenceTrace
             f"{span_needed:.6g} s"
         )
     return ReferenceTrace(time_s=t, speed_mps=v, lateral_m=y)
+
+
+class GridSampled:
+    """A function of time tabulated on the outer-loop grid t0 + i dt; exact on grid points.
+
+    The reasoning layers ask for the reference only at grid times (and T_p ahead, a whole number
+    of outer steps for the shipped parameters), so one vectorised spline evaluation replaces
+    thousands of scalar ones. Off-grid times fall back to the function itself.
+    """
+
+    __slots__ = ("_f", "_inv_dt", "_t0", "_values")
+
+    def __init__(self, f: Callable[[Any], Any], t0_s: float, dt_s: float, t1_s: float) -> None:
+        n = int(math.floor((t1_s - t0_s) / dt_s + 1e-9)) + 1
+        self._values = np.asarray(f(t0_s + dt_s * np.arange(n)), dtype=float).tolist()
+        self._f, self._t0, self._inv_dt = f, t0_s, 1.0 / dt_s
+
+    def __call__(self, t: float) -> float:
+        """The function's value at time ``t`` [s] (tabulated on grid points)."""
+        u = (t - self._t0) * self._inv_dt
+        i = round(u)
+        if abs(u - i) < 1e-6 and 0 <= i < len(self._values):
+            return self._values[i]
+        return float(self._f(t))
+
+
+class TimeReference(Protocol):
+    """A reference schedule against reference time: what both reference blocks offer."""
+
+    @property
+    def t_end_s(self) -> float:
+        """Last reference time covered [s]."""
+        ...
+
+    def lateral(self, t: Any) -> Any:
+        """Desired lateral position [m] (or offset from the path) at reference time ``t`` [s]."""
+        ...
+
+    def position(self, t: Any) -> Any:
+        """Reference longitudinal position (or arc length) [m]."""
+        ...
+
+    def speed(self, t: Any) -> Any:
+        """Reference speed [m/s]."""
+        ...
+
+
+class RunReference:
+    """The reference block of one run (sim/diagram.py ``reference``): the schedule sampled on
+    the outer grid, the car's start, the reasonings' paths and the loads on the car.
+
+    This implementation is the paper's time-based overtaking reference: no path (eq. 2 compares
+    the gaze point with y_ref(t + T_p)), no loads, the car starting on the trace.
+    ``blocks/road_reference.py`` has the road implementation with the same interface.
+
+    Args:
+        schedule: the reference (a :class:`ReferenceTrace`).
+        t0_s: reference time of the run's start [s].
+        dt_out_s: the outer step [s] (the sampling grid).
+        t_end_s: reference time of the run's end plus one outer step [s].
+    """
+
+    #: Whether the driver's lateral reasoning is frozen (a distracted driver, road scenarios).
+    driver_distracted = False
+
+    def __init__(self, schedule: TimeReference, t0_s: float, dt_out_s: float, t_end_s: float):
+        self.schedule = schedule
+        self.t0_s = float(t0_s)
+        self.t_end_s = float(schedule.t_end_s)
+        t1 = min(self.t_end_s, t_end_s + 1.0)
+        self.lateral = GridSampled(schedule.lateral, t0_s, dt_out_s, t1)
+        self.position = GridSampled(schedule.position, t0_s, dt_out_s, t1)
+        self.speed = GridSampled(schedule.speed, t0_s, dt_out_s, t1)
+
+    def initial_state(self) -> dict[str, float]:
+        """Keyword arguments of :class:`~humads_pin.blocks.vehicle.Vehicle` at the start."""
+        t0 = self.t0_s
+        s = self.schedule
+        return {
+            "speed_mps": float(s.speed(t0)),
+            "x_m": float(s.position(t0)),
+            "y_m": float(s.lateral(t0)),
+        }
+
+    def driver_path(self) -> PathDeviation | None:
+        """The driver's path for eq. 2, or None (the time-based reference)."""
+        return None
+
+    def ads_path(self, conflicting: bool) -> PathDeviation | None:
+        """The ADS's path for eq. 2, or None (the time-based reference)."""
+        return None
+
+    def loads(self) -> tuple[float, float]:
+        """(lateral force [N], yaw moment [N m]) on the car now: none on this reference."""
+        return 0.0, 0.0

@@ -30,6 +30,7 @@ import numpy as np
 
 from humads_pin.blocks.crosswind import CrosswindGust
 from humads_pin.blocks.iso3888 import DoubleLaneChange, Iso3888Params, double_lane_change
+from humads_pin.blocks.reference import RunReference
 from humads_pin.blocks.road import (
     DEFAULT_LANE_WIDTH_M,
     Arc,
@@ -344,3 +345,39 @@ class RoadReference:
         back within a lane width of itself)."""
         s, d = self.path.frenet(np.asarray(x_m, float), np.asarray(y_m, float))
         return np.asarray(s), np.asarray(d) - self.params.driver_offset_m
+
+
+class RoadRunReference(RunReference):
+    """The reference block of one road run: the road's schedule along its path, the car
+    starting on the path, eq. 2 on the paths (the driver's and the ADS's own), and a gust's
+    loads at the car's arc length (:class:`~humads_pin.blocks.reference.RunReference`).
+
+    Args:
+        road: the scenario's road.
+        dt_out_s: the outer step [s].
+        t_end_s: reference time of the run's end plus one outer step [s].
+    """
+
+    def __init__(self, road: RoadReference, dt_out_s: float, t_end_s: float) -> None:
+        super().__init__(road, road.t0_s, dt_out_s, t_end_s)
+        self.road = road
+        self.driver_distracted = road.params.driver_distracted
+        self._driver = road.driver_follower()
+        self._gust = road.params.gust
+
+    def initial_state(self) -> dict[str, float]:
+        """The road's start pose and speed (:meth:`RoadReference.initial_state`)."""
+        return self.road.initial_state()
+
+    def driver_path(self) -> PathFollower:
+        """The driver's path follower (its arc length also places the gust)."""
+        return self._driver
+
+    def ads_path(self, conflicting: bool) -> PathFollower:
+        """The ADS's follower: the driver's path (its own follower), or in a conflict its own."""
+        return self.road.ads_follower(conflicting)
+
+    def loads(self) -> tuple[float, float]:
+        """A gust's (lateral force [N], yaw moment [N m]) at the car's arc length now."""
+        g = self._gust
+        return (0.0, 0.0) if g is None else g.loads(self._driver.s_m)

@@ -2,28 +2,15 @@
 
 from __future__ import annotations
 
-import contextlib
-import dataclasses
 from pathlib import Path
 
 import click
 
+from humads_pin.analysis.report import lateral_error_markdown
 from humads_pin.cli.common import OUT_DIR, HumadsCommand, dump_json, run, sigterm_as_interrupt
-from humads_pin.core.errors import InputError
 from humads_pin.core.forked import flush_std
-from humads_pin.experiments.study import (
-    check_scenario,
-    plan_runs,
-    resolve_modes,
-    run_study,
-    run_summary,
-)
-from humads_pin.scenario.conditions import CONDITIONS, STUDY_CONDITIONS
-from humads_pin.scenario.scenario import check_run_memory, load_scenario
-from humads_pin.sim.loop import Models
-from humads_pin.sim.result import RunResult
-from humads_pin.store.outdir import output_folder
-from humads_pin.store.study import write_study
+from humads_pin.experiments.study import overtake
+from humads_pin.scenario.conditions import CONDITIONS
 
 CONDITION_CHOICES = (*CONDITIONS, "all")
 
@@ -103,56 +90,24 @@ def main(
     quiet: bool,
 ) -> None:
     """Simulate driver and ADS sharing the wheel during an overtaking manoeuvre."""
-    sc = load_scenario(scenario_path)
-    if reference_csv is not None:
-        sc = dataclasses.replace(sc, reference_csv=str(reference_csv))
-    if dt_s is not None:
-        sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, dt_s=dt_s))
-    conds = [*STUDY_CONDITIONS, "ads_only"] if cond == "all" else [cond]
-    pairs = plan_runs(conds, resolve_modes(mode, sc), sc.modes)
-    if not pairs:
-        raise InputError("nothing to run")
-    check_run_memory(sc, len(pairs))  # before anything large is allocated
-    check_scenario(sc)  # the reference and the ADS plug-in, before any work
-    models = Models(sc)  # checks dt against the model's stability bound
-    folder = output_folder(out_dir) if out_dir is not None else contextlib.nullcontext()
-    with folder as out, sigterm_as_interrupt():
-        results = _run(sc, pairs, models, out, workers, quiet)
-        written = write_study(results, out, figures=True) if out is not None else []
+    with sigterm_as_interrupt():  # `kill` stops like Ctrl-C: the finished runs are saved
+        res = overtake(
+            cond,
+            mode,
+            scenario=scenario_path,
+            reference_csv=reference_csv,
+            dt_s=dt_s,
+            out=out_dir,
+            workers=workers,
+            progress=not quiet,
+        )
     if as_json:
-        from humads_pin.analysis.report import table3_spearman
-
-        summary = {"runs": [run_summary(r) for r in results], "files": [str(p) for p in written]}
-        rho = table3_spearman(results)
-        if rho is not None:  # only with the paper's 8 columns on the paper's scenario
-            summary["table3_spearman_rho"] = rho
-        click.echo(dump_json(summary))
+        click.echo(dump_json(res.summary()))
     else:
-        from humads_pin.analysis.report import lateral_error_markdown
-
-        click.echo(lateral_error_markdown(results))
-        for p in written:
+        click.echo(lateral_error_markdown(res.runs))
+        for p in res.files:
             click.echo(f"wrote {p}")
     flush_std()
-
-
-def _run(sc, pairs, models, out: Path | None, workers: int | None, quiet: bool) -> list[RunResult]:
-    completed: list[RunResult] = []
-    try:
-        return run_study(
-            sc, pairs, progress=not quiet, models=models, workers=workers, completed=completed
-        )
-    except KeyboardInterrupt:
-        # Ctrl-C or SIGTERM: keep what was computed; the finished runs go to the result file,
-        # marked incomplete.
-        if out is not None and completed:
-            write_study(completed, out, figures=False, complete=False)
-            click.echo(
-                f"interrupted: {len(completed)} of {len(pairs)} runs saved to "
-                f"{out / 'overtake.h5'}",
-                err=True,
-            )
-        raise
 
 
 if __name__ == "__main__":

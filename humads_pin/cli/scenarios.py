@@ -78,8 +78,9 @@ def run_cmd(
     """Run one scenario (a bundled name or a TOML file) and score it pass/fail."""
     from humads_pin.analysis.score import score_run
     from humads_pin.experiments.study import check_scenario, resolve_modes, run_one, run_summary
-    from humads_pin.scenario.scenario import check_run_memory, load_scenario
-    from humads_pin.sim.loop import Models
+    from humads_pin.scenario.scenario import load_scenario
+    from humads_pin.sim.result import check_run_memory
+    from humads_pin.sim.models import Models
     from humads_pin.store.outdir import output_folder
 
     sc = load_scenario(scenario)

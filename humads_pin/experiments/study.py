@@ -1,128 +1,50 @@
-"""Running the overtaking study: which runs, one run with its metrics, many runs in parallel."""
+"""The overtaking study (sections IV-V): which runs, many runs on the pool, the command's work.
+
+One run is experiments/run.py's :func:`run_one`; the runs go through experiments/pool.py
+(``map_runs``): here for a short study on the compiled engine, else a forked child per run.
+"""
 
 from __future__ import annotations
 
-import contextlib
+import dataclasses
 import os
-import signal
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
-from humads_pin.analysis.metrics import compute_metrics
-from humads_pin.blocks.ads.protocol import make_assist
-from humads_pin.blocks.controller import DRIVER_MODES, DriverGains, driver_mode
-from humads_pin.core import stop
-from humads_pin.core.errors import InputError
-from humads_pin.core.forked import die_with_parent, stop_signals_held
-from humads_pin.scenario.conditions import CONDITIONS, plan_runs  # noqa: F401
-from humads_pin.scenario.conditions import condition as lookup_condition
+from humads_pin.analysis.report import table3_spearman
+from humads_pin.core.errors import InputError, SimulationError
+from humads_pin.experiments.pool import Finished, map_runs
+from humads_pin.experiments.run import (  # noqa: F401  (the study's names, re-exported)
+    check_scenario,
+    gains_for,
+    models_for,
+    resolve_modes,
+    run,
+    run_one,
+    run_summary,
+)
+from humads_pin.scenario.conditions import CONDITIONS, STUDY_CONDITIONS, plan_runs
 from humads_pin.scenario.scenario import Scenario, load_scenario
-from humads_pin.sim.loop import Models, simulate
-from humads_pin.sim.result import RunResult
+from humads_pin.sim.models import Models, warm_up_compiled
+from humads_pin.sim.result import RunResult, check_run_memory
+from humads_pin.store.outdir import output_folder
+from humads_pin.store.study import STUDY_FILE, write_study
 
-
-def check_scenario(scenario: Scenario) -> None:
-    """Everything about a scenario that can be checked before simulating: the reference covers
-    the run, the car starts fast enough for its RK4 step, and the ADS plug-in loads and accepts
-    its parameters (InputError otherwise)."""
-    from humads_pin.blocks.road_reference import RoadReference
-    from humads_pin.blocks.vehicle import min_speed_for_step_mps
-
-    trace = scenario.reference_trace()
-    sim = scenario.simulation
-    v0 = (
-        trace.initial_state()["speed_mps"]
-        if isinstance(trace, RoadReference)
-        else float(trace.speed(scenario.timing.sim_start_s))
-    )
-    v_min = min_speed_for_step_mps(scenario.vehicle, sim.dt_s * sim.outer_every)
-    if v0 < v_min:
-        raise InputError(
-            f"{scenario.source}: the run starts at {v0:.3g} m/s ({v0 * 3.6:.3g} km/h): allowed "
-            f">= {v_min:.3g} m/s ({v_min * 3.6:.3g} km/h), the slowest the vehicle's RK4 step "
-            f"of simulation.dt_s x outer_every = {sim.dt_s * sim.outer_every:g} s is stable at"
-        )
-    if scenario.ads.controller != "paper":
-        make_assist(scenario.ads.controller, scenario.ads.params, scenario.base_dir)
-
-
-def resolve_modes(mode: str, scenario: Scenario) -> list[str]:
-    """The modes a ``--mode`` value names: ``both`` (tense and relaxed), ``all`` (every mode of
-    the scenario) or one mode of the scenario."""
-    if mode == "both":
-        return [m for m in DRIVER_MODES if m in scenario.modes]
-    if mode == "all":
-        return list(scenario.modes)
-    driver_mode(mode, {**scenario.modes, "both": None, "all": None})  # type: ignore[dict-item]
-    return [mode]
-
-
-def gains_for(scenario: Scenario, condition_name: str, mode: str | None) -> DriverGains | None:
-    """The driver's gains of ``mode`` in ``scenario``; None when the condition is hands-off."""
-    if not lookup_condition(condition_name).driver_on_wheel:
-        return None
-    if mode is None:
-        raise InputError(
-            f"condition {condition_name!r} has the driver on the wheel: give a mode, one of "
-            f"{', '.join(scenario.modes)}"
-        )
-    return driver_mode(mode, scenario.modes)
-
-
-def run(
-    condition: str,
-    mode: str | None = None,
-    scenario: Scenario | str | Path | None = None,
-    *,
-    models: Models | None = None,
-) -> RunResult:
-    """Simulate one run and compute its metrics.
-
-    Args:
-        condition: a shared-control condition, a key of ``CONDITIONS`` (``"mc"``,
-            ``"no_conflict"``, ``"conflict1"``, ``"conflict2"``, ``"ads_only"``).
-        mode: a driver mode of the scenario (``"tense"``, ``"relaxed"`` or one of its
-            ``[modes.NAME]``); ignored for the hands-off ``"ads_only"``.
-        scenario: a :class:`Scenario`, a scenario TOML path or bundled name, or None for the
-            paper's overtaking scenario.
-        models: prebuilt models to reuse across runs (see :class:`Models`).
-
-    Returns:
-        The run's :class:`RunResult`: signals with units, ``metrics`` (units in the keys, the
-        same keys as ``overtake --json``), ``plot()``.
-
-    Raises:
-        InputError: an unknown condition or mode, a bad scenario.
-        SimulationError: the run diverged or an ADS plug-in failed.
-    """
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    return run_one(sc, lookup_condition(condition).name, mode, models)
-
-
-_WORKER_MODELS: dict = {}
-
-
-def _init_worker(scenario: Scenario, parent_pid: int | None = None) -> None:
-    """Pool initializer: die with the parent; ignore Ctrl-C and SIGTERM (the parent handles
-    them and saves the finished runs); build the models once, unless the process was forked
-    from a parent that already had them."""
-    if parent_pid is not None:
-        die_with_parent(parent_pid)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    if "models" not in _WORKER_MODELS:
-        _WORKER_MODELS["models"] = Models(scenario)
-
-
-def run_one(scenario: Scenario, c: str, m: str | None, models: Models | None = None) -> RunResult:
-    """One run with its metrics; in a pool worker, with the worker's models."""
-    gains = gains_for(scenario, c, m)
-    models = models or _WORKER_MODELS.get("models") or Models(scenario)
-    r = simulate(scenario, CONDITIONS[c], gains, models)
-    r.metrics = compute_metrics(r)
-    return r
+__all__ = [
+    "CONDITIONS",
+    "SERIAL_COMPILED_RUNS",
+    "StudyOutcome",
+    "default_workers",
+    "overtake",
+    "plan_runs",
+    "run",
+    "run_one",
+    "run_study",
+    "run_summary",
+]
 
 
 #: Runs below which a study with the compiled engine stays in one process: a compiled 22 s run
@@ -149,10 +71,11 @@ def run_study(
 ) -> list[RunResult]:
     """Run each (condition, mode) and attach metrics; results come back in ``pairs`` order.
 
-    Independent runs go to ``workers`` processes (default: one per core for 3+ runs); each
-    process builds the models once. Results are bit-identical whatever the worker count.
-    Finished runs are appended to ``completed`` as they arrive, so a caller interrupted by
-    Ctrl-C still holds every run that finished.
+    Independent runs go to ``workers`` forked children (default: one per core for 3+ runs,
+    :func:`default_workers`), which inherit the models built here once. Results are
+    bit-identical whatever the worker count. Finished runs are appended to ``completed`` as
+    they arrive, so a caller interrupted by Ctrl-C still holds every run that finished. A run
+    that fails raises its error here (SimulationError when its process died).
     """
     done = completed if completed is not None else []
     workers = (
@@ -161,12 +84,19 @@ def run_study(
         else max(1, workers)
     )
     if scenario.simulation.engine == "compiled":
-        from humads_pin.sim.loop import warm_up_compiled
-
-        warm_up_compiled(verbose=progress)  # before any progress line; forked workers inherit it
+        warm_up_compiled(verbose=progress)  # before any progress line; forked children inherit it
+    models = models or models_for(scenario)  # built here once: the children inherit them
     t_start = time.perf_counter()
+    by_pair: dict[tuple[str, str], RunResult] = {}
 
-    def report(r: RunResult) -> None:
+    def finished(f: Finished[tuple[str, str]]) -> None:
+        if f.exception is not None:
+            raise f.exception
+        if not f.ok:
+            raise SimulationError(f"run {f.task[0]} {f.task[1]}: {f.error}")
+        r: RunResult = f.result
+        by_pair[f.task] = r
+        done.append(r)
         if progress:
             i = len(done)
             el = time.perf_counter() - t_start
@@ -179,60 +109,94 @@ def run_study(
                 flush=True,
             )
 
-    if workers == 1:
-        models = models or Models(scenario)
-        for c, m in pairs:
-            stop.check()  # a Ctrl-C Python swallowed (io/stop.py) ends the study here
-            r = run_one(scenario, c, m, models)
-            done.append(r)
-            report(r)
-        return list(done)
-
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-    if ctx.get_start_method() == "fork":
-        # Built once here and inherited by the forked workers.
-        _WORKER_MODELS["models"] = models or Models(scenario)
-    by_pair: dict[tuple[str, str], RunResult] = {}
-    pool = ProcessPoolExecutor(
-        max_workers=workers,
-        mp_context=ctx,
-        initializer=_init_worker,
-        initargs=(scenario, os.getpid()),
+    map_runs(
+        list(pairs),
+        lambda p: run_one(scenario, p[0], p[1], models),
+        finished,
+        where="here" if workers == 1 else "forked",
+        processes=workers,
     )
-    try:
-        with stop_signals_held():  # the fork-context pool forks its workers on submit
-            futures = {pool.submit(run_one, scenario, c, m): (c, m) for c, m in pairs}
-        for fut in as_completed(futures):
-            stop.check()
-            r = fut.result()
-            by_pair[futures[fut]] = r
-            done.append(r)
-            report(r)
-        pool.shutdown()
-    except BaseException:
-        # Interrupted (Ctrl-C, SIGTERM) or a run failed: the finished runs are in ``done``; the
-        # unfinished ones are abandoned, their workers killed so none outlives the study.
-        procs = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            with contextlib.suppress(OSError, ValueError):
-                proc.kill()
-        _WORKER_MODELS.clear()
-        raise
-    _WORKER_MODELS.clear()
     return [by_pair[p] for p in pairs]
 
 
-def run_summary(r: RunResult) -> dict:
-    """One run as ``overtake --json`` prints it: condition, mode, metrics, timing."""
-    return {
-        "condition": r.condition,
-        "mode": r.mode,
-        **r.metrics,
-        "sim_time_s": r.sim_time_s,
-        "wall_time_s": r.wall_time_s,
-        "real_time_factor": r.real_time_factor,
-    }
+@dataclass(frozen=True)
+class StudyOutcome:
+    """What ``humads overtake`` did: the runs (in plan order) and the files written."""
+
+    runs: list[RunResult]
+    files: list[Path]
+
+    def summary(self) -> dict:
+        """The outcome as ``overtake --json`` prints it (Spearman's rho only with the paper's
+        8 columns on the paper's scenario)."""
+        out: dict = {
+            "runs": [run_summary(r) for r in self.runs],
+            "files": [str(p) for p in self.files],
+        }
+        rho = table3_spearman(self.runs)
+        if rho is not None:
+            out["table3_spearman_rho"] = rho
+        return out
+
+
+def overtake(
+    condition: str = "all",
+    mode: str = "both",
+    *,
+    scenario: Scenario | str | Path | None = None,
+    reference_csv: str | Path | None = None,
+    dt_s: float | None = None,
+    out: str | Path | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+) -> StudyOutcome:
+    """The ``humads overtake`` command's work: check everything, run the study, write
+    overtake.h5, the figures and table3.md into ``out`` (when given).
+
+    Args:
+        condition: A key of ``CONDITIONS``, or ``"all"`` (the 9-run study).
+        mode: A driver mode, ``"both"`` or ``"all"`` (:func:`resolve_modes`).
+        scenario: A scenario, its TOML path or bundled name; None for the paper's.
+        reference_csv: A recorded reference trace overriding the scenario's.
+        dt_s: Physics step [s] overriding ``simulation.dt_s``.
+        out: Output folder; None writes nothing.
+        workers: Processes for the runs (default :func:`default_workers`).
+        progress: Progress lines on stderr.
+
+    Raises:
+        InputError: bad input, before any simulation or file.
+        SimulationError: a run diverged or a plug-in failed.
+        KeyboardInterrupt: Ctrl-C or SIGTERM; the finished runs were saved (overtake.h5
+            marked incomplete).
+    """
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if reference_csv is not None:
+        sc = dataclasses.replace(sc, reference_csv=str(reference_csv))
+    if dt_s is not None:
+        sc = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, dt_s=dt_s))
+    conds = [*STUDY_CONDITIONS, "ads_only"] if condition == "all" else [condition]
+    pairs = plan_runs(conds, resolve_modes(mode, sc), sc.modes)
+    if not pairs:
+        raise InputError("nothing to run")
+    check_run_memory(sc, len(pairs))  # before anything large is allocated
+    check_scenario(sc)  # the score, the reference and the ADS plug-in, before any work
+    models = models_for(sc)  # checks dt against the model's stability bound
+    if out is None:
+        return StudyOutcome(run_study(sc, pairs, progress, models, workers), [])
+    with output_folder(out) as folder:
+        completed: list[RunResult] = []
+        try:
+            results = run_study(sc, pairs, progress, models, workers, completed)
+        except KeyboardInterrupt:
+            # Ctrl-C or SIGTERM: keep what was computed; the finished runs go to the result
+            # file, marked incomplete.
+            if completed:
+                write_study(completed, folder, figures=False, complete=False)
+                print(
+                    f"interrupted: {len(completed)} of {len(pairs)} runs saved to "
+                    f"{folder / STUDY_FILE}",
+                    file=sys.stderr,
+                    flush=True,
+                )
+            raise
+        return StudyOutcome(results, write_study(results, folder, figures=True))

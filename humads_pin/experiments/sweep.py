@@ -57,7 +57,7 @@ _MODELS_MAX = 4
 
 
 def _models_for(scenario):
-    from humads_pin.sim.loop import Models
+    from humads_pin.sim.models import Models
 
     # Models(scenario) reads the grip, the column, the simulation settings (dt) and the body.
     key = Models.cache_key(scenario)
@@ -84,7 +84,7 @@ def run_one(scenario, condition: str, mode: str, save_signals: bool = False) -> 
     from humads_pin.blocks.plant import check_trajectory
     from humads_pin.experiments.study import gains_for
     from humads_pin.scenario.conditions import CONDITIONS
-    from humads_pin.scenario.scenario import check_run_memory
+    from humads_pin.sim.result import check_run_memory
     from humads_pin.sim.loop import simulate
 
     out: dict[str, Any] = {
@@ -379,7 +379,7 @@ def _run_here(
     runs left for Dask (all of them when this process cannot fork).
     """
     from humads_pin.core.forked import can_fork, fork_each
-    from humads_pin.sim.loop import Models
+    from humads_pin.sim.models import Models
 
     if not runs or not can_fork():
         return 0, list(runs)
@@ -454,7 +454,7 @@ def _run_locked(
             else None
         )
         if any(r.scenario.simulation.engine == "compiled" for r in sims):
-            from humads_pin.sim.loop import warm_up_compiled
+            from humads_pin.sim.models import warm_up_compiled
 
             # Compile (or load numba's on-disk cache) here, before the progress bar and the
             # first task: the workers then load the cached code instead of each compiling it.

@@ -1,1 +1,36 @@
-"""Physics kernels."""
+"""Physics kernels: every force law and stage of a step, written once (numba, ``cache=True``).
+
+Each kernel is a small ``@njit`` function on floats and preallocated arrays (no allocation, no
+Python objects), so the same source serves the fused compiled core
+(:mod:`humads_pin.blocks.compiled`, where numba inlines it) and the readable reference engine
+(:mod:`humads_pin.blocks.plant`, :mod:`~humads_pin.blocks.planner`,
+:mod:`~humads_pin.blocks.controller`, :mod:`~humads_pin.blocks.vehicle`, which call it from
+Python). This layer imports only NumPy, ``math``, numba and :mod:`humads_pin.core`.
+
+Modules: :mod:`.column` (eq. 7), :mod:`.grip` (grip kinematics, spring-damper force, hands'
+torque on the wheel, column sensor), :mod:`.integrator` (the semi-implicit grip step),
+:mod:`.planner` (reach saturation, posture spline), :mod:`.controller` (eqs. 3 and 5),
+:mod:`.bicycle` (vehicle rates, RK4) and :mod:`.layout` (named offsets of flat vectors).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+#: The kernel modules whose source a fused caller depends on (see :func:`source_digest`).
+KERNEL_MODULES = ("bicycle", "column", "controller", "grip", "integrator", "planner")
+
+
+def source_digest() -> str:
+    """SHA-256 of the kernels' source files.
+
+    numba's on-disk cache keys a function by its own bytecode only, not by the functions it
+    calls: a caller compiled against old kernels would be loaded after a kernel changes. A
+    fused caller folds this digest into its cache key (a closure constant) to prevent that.
+    """
+    h = hashlib.sha256()
+    here = Path(__file__).parent
+    for name in KERNEL_MODULES:
+        h.update((here / f"{name}.py").read_bytes())
+    return h.hexdigest()

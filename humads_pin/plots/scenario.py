@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from humads_pin.plots.study import COLOURS, _plt
+from humads_pin.plots.study import COLOURS, pyplot
 from humads_pin.sim.result import RunResult
 
 
@@ -16,7 +16,7 @@ def _label(r: RunResult) -> str:
 
 def birds_eye(runs: Sequence[RunResult]):
     """Path, lane edges or cones, gust stretch and each run's CG trajectory in the plane."""
-    plt = _plt()
+    plt = pyplot()
     sc = runs[0].scenario
     fig, ax = plt.subplots(figsize=(11, 4.5))
     road = sc.road_reference()
@@ -79,7 +79,7 @@ def birds_eye(runs: Sequence[RunResult]):
 
 def torques(runs: Sequence[RunResult]):
     """ADS actuator torque, driver torque T_hm and column torque over time, one panel each."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
     lim = runs[0].scenario.ads.torque_limit_nm
     for ax, key, title in zip(
@@ -104,7 +104,7 @@ def torques(runs: Sequence[RunResult]):
 
 def hand_forces(runs: Sequence[RunResult]):
     """Magnitude of the rim's force on the right and the left hand over time."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 4))
     for r in runs:
         for side, ls in (("right", "-"), ("left", "--")):

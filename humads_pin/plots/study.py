@@ -26,7 +26,8 @@ def _driver_modes(runs: Sequence[RunResult]) -> list[str]:
     return [m for m in MODES if m in seen] + sorted({m for m in seen if m not in MODES})
 
 
-def _plt():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (imported on first use: Matplotlib is heavy)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -61,7 +62,7 @@ def empty_figure(title: str, needs: str):
     Every figure is always written (a study of any single condition and mode included), so a
     report folder always has the same files; an empty one says so instead of being skipped.
     """
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.2, 3.8))
     ax.set_axis_off()
     ax.set_title(title)
@@ -88,7 +89,7 @@ def _time_series(
     hline_label: str = "",
     needs: str = "a run with the driver on the wheel",
 ):
-    plt = _plt()
+    plt = pyplot()
     modes = _driver_modes(runs)
     if not modes:
         return empty_figure(title, needs)
@@ -117,7 +118,7 @@ def _time_series(
 
 def fig7_vehicle(runs: Sequence[RunResult]):
     """Velocity and lateral position against the reference: manual tense/relaxed and ADS only."""
-    plt = _plt()
+    plt = pyplot()
     sel = [r for r in runs if r.condition in ("mc", "ads_only")]
     fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     ref = sel[0] if sel else runs[0]
@@ -224,7 +225,7 @@ def fig13_workload(runs):
     The paper's Table III values are marked only when the study uses the paper's scenario
     (metrics.uses_paper_scenario); otherwise the figure says why they are absent.
     """
-    plt = _plt()
+    plt = pyplot()
     keys = [
         ("actuation_effort_nms", "actuation effort [N m s]"),
         ("control_stress_nm", "control stress [N m]"),
@@ -286,7 +287,7 @@ FIGURES = {
 def run_figure(run: RunResult):
     """The key figure of one run (RunResult.plot): lateral position against the reference,
     steering angles, column torques, right-hand force; every line labelled."""
-    plt = _plt()
+    plt = pyplot()
     s = run.signals
     t = s["time"]
     fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)

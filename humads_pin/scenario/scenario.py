@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from humads_pin.blocks.ads.paper import AdsParams
+from humads_pin.blocks.arm import ARM_ENGINES
 from humads_pin.blocks.body import BodyParams
 from humads_pin.blocks.cabin import CabinParams
 from humads_pin.blocks.controller import DRIVER_MODES, DriverGains
@@ -74,22 +75,6 @@ OVERTAKE_DT_S = 5.0e-3
 MAX_OUTER_DT_S = 0.02
 
 
-def _compiled_core(plant: Any, table: Any, gains: Any) -> Any:
-    from humads_pin.blocks.compiled import CompiledCore
-
-    return CompiledCore(plant, table, gains)
-
-
-#: Arm-wheel engines (``simulation.engine``), a registry: name -> factory
-#: ``(plant, posture table, gains) -> core`` of a fused planner-controller-plant step with the
-#: interface of :class:`humads_pin.blocks.compiled.CompiledCore` (``step(d_raw, d_raw_dot,
-#: d_raw_ddot, wheel_torque_nm)``, then ``tau``, ``q_d``, ``hand_force``, ``hand_torque_nm``,
-#: ``column_torque_nm``, ``planned_rad``, ``sensor_torque_nm``; ``plant.q``, ``plant.v``
-#: advanced in place), or None for the reference blocks (driver/ and plant/, one call each).
-#: benchmarks/mujoco_baseline.py registers a MuJoCo engine here.
-ENGINES: dict[str, Any] = {"compiled": _compiled_core, "reference": None}
-
-
 @dataclass(frozen=True)
 class SimulationParams:
     """Steps, rates, integration scheme and engine of a run ([simulation])."""
@@ -109,8 +94,9 @@ class SimulationParams:
     outer_every: int = 4
     #: Store every n-th physics step in the result file (metrics use every step).
     log_every: int = 1
-    #: Arm-wheel engine with the hands on the wheel, a key of ENGINES: "compiled" (numba, the
-    #: default) or "reference" (the readable NumPy/Pinocchio blocks; equal to 1e-9, tested).
+    #: Arm-wheel engine with the hands on the wheel, a key of blocks/arm.py ARM_ENGINES:
+    #: "compiled" (numba, the default) or "reference" (the readable NumPy/Pinocchio blocks;
+    #: equal to 1e-9, tested).
     engine: str = "compiled"
 
     def __post_init__(self) -> None:
@@ -123,10 +109,10 @@ class SimulationParams:
                 f"simulation.grip_scheme={self.grip_scheme!r} is invalid: allowed "
                 f"values are {', '.join(GRIP_SCHEMES)}"
             )
-        if self.engine not in ENGINES:
+        if self.engine not in ARM_ENGINES:
             raise InputError(
                 f"simulation.engine={quote(self.engine)} is invalid: allowed values are "
-                f"{', '.join(ENGINES)}"
+                f"{', '.join(ARM_ENGINES)}"
             )
         for name in ("log_every", "outer_every"):
             val = getattr(self, name)
@@ -201,7 +187,8 @@ class Scenario:
     modes: dict[str, DriverGains] = field(default_factory=lambda: dict(DRIVER_MODES))
     #: One line saying what the scenario is (``humads scenarios`` lists it).
     description: str = field(default="", compare=False)
-    #: How a run is scored pass/fail, a key of study/score.py SCORES.
+    #: How a run is scored pass/fail, a key of analysis/score.py SCORES (checked before a run
+    #: by experiments' check_scenario: the scores live above the scenario layer).
     score: str = "overtake"
     #: Where the file came from (not a parameter).
     source: str = field(default="<defaults>", compare=False)
@@ -215,10 +202,6 @@ class Scenario:
     def __post_init__(self) -> None:
         # The planner and the ADS actuator differentiate the delayed steering references over
         # +/- half width; those samples exist only if the delay is at least that long.
-        from humads_pin.analysis.score import SCORES
-
-        if self.score not in SCORES:
-            raise unknown_key("score", self.score, SCORES, what="score kind")
         hw = self.simulation.reference_derivative_half_width_s
         for where, r in (
             ("driver", self.driver),
@@ -261,48 +244,6 @@ class Scenario:
                 f"run needs [{self.timing.sim_start_s:g}, {end:g}] s"
             )
         return trace
-
-
-#: Fraction of the machine's RAM a study may plan to hold in logged signals.
-MEMORY_FRACTION = 0.5
-
-
-def total_memory_bytes() -> int:
-    """Physical memory of this machine [bytes] (a large default where unknown)."""
-    try:
-        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
-    except (AttributeError, ValueError, OSError):
-        return 16 * 2**30
-
-
-def run_memory_bytes(sc: Scenario) -> int:
-    """Estimate of the memory one run's logged signals take [bytes]: every physics step logs
-    each signal of closed_loop.SIGNALS (8 columns for joint_*, 3 for *_world), float64, and
-    the metrics and the decimated copy need about as much again."""
-    from humads_pin.sim.result import SIGNALS
-
-    cols = sum(8 if k.startswith("joint_") else 3 if k.endswith("_world") else 1 for k in SIGNALS)
-    steps = sc.timing.duration_s / sc.simulation.dt_s + 1
-    return int(2 * 8 * cols * steps)
-
-
-def check_run_memory(sc: Scenario, n_runs: int = 1) -> None:
-    """Refuse, before allocating, a study whose logged signals would not fit in memory
-    (MEMORY_FRACTION of RAM): names simulation.dt_s, the memory needed and the limit."""
-    need = run_memory_bytes(sc) * max(1, n_runs)
-    limit = MEMORY_FRACTION * total_memory_bytes()
-    if need > limit:
-        steps = sc.timing.duration_s / sc.simulation.dt_s
-        raise InputError(
-            f"simulation.dt_s={sc.simulation.dt_s:g} s is invalid for this study: "
-            f"{steps:.3g} steps x {n_runs} run(s) would need {_gib(need)} for the logged "
-            f"signals; allowed: at most {_gib(limit)} ({MEMORY_FRACTION:.0%} of this machine's "
-            "RAM): a larger dt_s, a shorter timing.analysis_s or fewer runs"
-        )
-
-
-def _gib(n: float) -> str:
-    return f"{n / 2**30:.3g} GiB"
 
 
 def default_scenario_path() -> Path:

@@ -36,7 +36,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from humads_pin.blocks.ads.protocol import make_assist
+from humads_pin.blocks.ads.registry import make_assist
 from humads_pin.blocks.controller import DRIVER_MODES
 from humads_pin.blocks.reference import load_reference_csv
 from humads_pin.core.config import from_mapping, read_toml

@@ -3,53 +3,18 @@
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from humads_pin.core.errors import InputError
+from humads_pin.sim.diagram import OUTER_SIGNALS, SIGNALS  # noqa: F401
+from humads_pin.sim.figure import run_figure
+
 if TYPE_CHECKING:
     from humads_pin.scenario.scenario import Scenario
-
-#: Logged signals: name -> (unit, description). Arrays of shape (n,) unless noted.
-SIGNALS: dict[str, tuple[str, str]] = {
-    "time": ("s", "simulation time; reference time = time + timing.sim_start_s"),
-    "x": ("m", "vehicle longitudinal position, road frame"),
-    "y": ("m", "vehicle lateral position, road frame (left positive)"),
-    "y_ref": ("m", "reference lateral position"),
-    "speed": ("m/s", "vehicle speed"),
-    "speed_ref": ("m/s", "reference speed"),
-    "psi": ("rad", "vehicle heading"),
-    "yaw_rate": ("rad/s", "vehicle yaw rate"),
-    "pedal": ("%", "pedal stroke command after the pedal delay (+ accelerator, - brake)"),
-    "steering_angle": ("rad", "steering wheel angle delta_sw"),
-    "steering_ref_driver": (
-        "rad",
-        "the steering angle the planner plans for: the driver's "
-        "reference, saturated smoothly at the hands' reach",
-    ),
-    "steering_ref_driver_raw": ("rad", "driver's delayed steering reference from eq. 2"),
-    "steering_ref_ads": ("rad", "ADS steering reference delta_sw^r_ADS (NaN when the ADS is off)"),
-    "ads_torque": ("N m", "ADS actuator torque on the column, eq. 9, saturated"),
-    "driver_torque": ("N m", "torque the hands put on the wheel, T_hm"),
-    "sensor_torque": (
-        "N m",
-        "virtual column torque sensor between ADS actuator and wheel, "
-        "T_hm - J_wheel dd(delta) (paper Fig. 3)",
-    ),
-    "column_torque": ("N m", "column self-aligning torque, eq. 7"),
-    "right_hand_force_world": ("N", "force of the rim on the right hand, world frame, (n, 3)"),
-    "left_hand_force_world": ("N", "force of the rim on the left hand, world frame, (n, 3)"),
-    "joint_torque": ("N m", "arm joint torques, (n, 8), order in attribute joint_names"),
-    "joint_angle": ("rad", "arm joint angles, (n, 8)"),
-    "joint_angle_desired": ("rad", "planner's desired arm joint angles, (n, 8)"),
-}
-
-
-
-
-#: Signals of the outer loop (reasoning, vehicle), sampled at the outer rate and held.
-OUTER_SIGNALS = ("x", "y", "y_ref", "speed", "speed_ref", "psi", "yaw_rate", "pedal")
 
 
 @dataclass
@@ -103,6 +68,44 @@ class RunResult:
     def plot(self) -> Any:
         """The run's key figure (a Matplotlib Figure): lateral position against the reference,
         steering angles, column torques and the right-hand force over time."""
-        from humads_pin.plots.study import run_figure
-
         return run_figure(self)
+
+
+#: Fraction of the machine's RAM a study may plan to hold in logged signals.
+MEMORY_FRACTION = 0.5
+
+
+def total_memory_bytes() -> int:
+    """Physical memory of this machine [bytes] (a large default where unknown)."""
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return 16 * 2**30
+
+
+def run_memory_bytes(sc: Scenario) -> int:
+    """Estimate of the memory one run's logged signals take [bytes]: every physics step logs
+    each signal of sim.diagram.SIGNALS (8 columns for joint_*, 3 for *_world), float64, and
+    the metrics and the decimated copy need about as much again."""
+    cols = sum(8 if k.startswith("joint_") else 3 if k.endswith("_world") else 1 for k in SIGNALS)
+    steps = sc.timing.duration_s / sc.simulation.dt_s + 1
+    return int(2 * 8 * cols * steps)
+
+
+def check_run_memory(sc: Scenario, n_runs: int = 1) -> None:
+    """Refuse, before allocating, a study whose logged signals would not fit in memory
+    (MEMORY_FRACTION of RAM): names simulation.dt_s, the memory needed and the limit."""
+    need = run_memory_bytes(sc) * max(1, n_runs)
+    limit = MEMORY_FRACTION * total_memory_bytes()
+    if need > limit:
+        steps = sc.timing.duration_s / sc.simulation.dt_s
+        raise InputError(
+            f"simulation.dt_s={sc.simulation.dt_s:g} s is invalid for this study: "
+            f"{steps:.3g} steps x {n_runs} run(s) would need {_gib(need)} for the logged "
+            f"signals; allowed: at most {_gib(limit)} ({MEMORY_FRACTION:.0%} of this machine's "
+            "RAM): a larger dt_s, a shorter timing.analysis_s or fewer runs"
+        )
+
+
+def _gib(n: float) -> str:
+    return f"{n / 2**30:.3g} GiB"

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from humads_pin.scenario.sweep_spec import RunSpec, SweepSpec
-from humads_pin.sim.result import SIGNALS
+from humads_pin.sim.diagram import SIGNALS
 from humads_pin.store.hdf5 import (
     Signal,
     atomic_path,

@@ -6,22 +6,10 @@ sensor between actuator and wheel (paper Fig. 3) reads what the wheel passes on.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from humads_pin.blocks.ads.paper import PaperAds
-from humads_pin.blocks.ads.protocol import (
-    AdsObservation,
-    SteeringAssist,
-    check_torque,
-    describe,
-    make_assist,
-    reset_assist,
-)
+from humads_pin.blocks.ads.protocol import AdsObservation, SteeringAssist, check_torque
 from humads_pin.core.config import clip
 from humads_pin.core.errors import SimulationError
-
-if TYPE_CHECKING:
-    from humads_pin.scenario.scenario import Scenario
 
 
 class SteeringActuator:
@@ -43,18 +31,6 @@ class SteeringActuator:
         #: torque needs only the wheel angle and its reference, so the closed loop may call
         #: :meth:`paper_torque` and skip building the observation (same arithmetic, tested).
         self.paper_gain = assist.gain_nm_per_rad if type(assist) is PaperAds else None
-
-    @classmethod
-    def from_scenario(cls, scenario: Scenario) -> SteeringActuator:
-        """The scenario's assist (``[ads] controller``), built, reset, behind its limit."""
-        ads = scenario.ads
-        if ads.controller == "paper":
-            assist: SteeringAssist = PaperAds(ads.gain_nm_per_rad)
-        else:
-            assist = make_assist(ads.controller, ads.params, scenario.base_dir)
-        label = describe(ads.controller)
-        reset_assist(assist, scenario, label)
-        return cls(assist, ads.torque_limit_nm, label)
 
     def paper_torque(self, wheel_angle_rad: float, reference_rad: float) -> float:
         """Eq. 9 with the limit, for the paper's assist only (``paper_gain`` not None) [N m]."""

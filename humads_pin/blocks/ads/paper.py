@@ -2,9 +2,9 @@
 
     T_ADS = sat(-K_GADS (delta_sw - delta_sw^r_ADS), +/- T_max)                       (9)
 
-``PaperAds`` is the unsaturated law; the actuator (:mod:`humads_pin.blocks.ads.actuator`) applies the
-limit, the same for every assist. The ADS's reasoning (eq. 2 with the condition's parameters and
-path) runs in the closed loop and reaches the assist as ``obs.reference_steering_rad``.
+``PaperAds`` is the unsaturated law; the actuator (:mod:`humads_pin.blocks.ads.actuator`)
+applies the limit, the same for every assist. The ADS's reasoning (eq. 2 with the condition's
+parameters and path) runs in the closed loop and reaches the assist as ``obs.reference_steering_rad``.
 """
 
 from __future__ import annotations

@@ -1,0 +1,195 @@
+"""The arm block of the diagram: planner, controller and arm-wheel plant as one engine.
+
+Every engine advances the driver's arms and the wheel by one physics step under the driver's
+steering reference and the ADS torque, and leaves the step's outputs in one row, ``outputs``,
+laid out as :data:`OUTPUT_COLUMNS` says (the compiled core's layout, blocks/compiled.py). The
+closed loop copies that row into its log and reads nothing else, so it has no engine branch:
+
+- :class:`ReferenceArm`: the readable blocks, one call each (blocks/plant.py, planner.py,
+  controller.py);
+- :class:`CompiledArm`: the same step in one numba call (blocks/compiled.py), equal to 1e-9;
+- :class:`HandsOffArm`: the hands off the rim, the arms resting in the nominal posture, the
+  wheel turning alone (the ``ads_only`` condition).
+
+:data:`ARM_ENGINES` is the registry ``simulation.engine`` names (benchmarks/mujoco_baseline.py
+registers a MuJoCo engine beside them). Cabin loads, when a scenario turns them on, are the
+engine's input too: it evaluates f_cabin at each step's (q, v) before advancing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+
+from humads_pin.blocks.cabin import CabinLoads
+from humads_pin.blocks.compiled import (
+    OUT_COLUMN_TORQUE,
+    OUT_HAND_TORQUE,
+    OUT_PLANNED,
+    OUT_SENSOR,
+    OUT_TAU,
+    CompiledCore,
+    output_size,
+)
+from humads_pin.blocks.controller import DriverGains, MotionController
+from humads_pin.blocks.planner import PostureTable
+from humads_pin.blocks.plant import ArmWheelPlant
+
+__all__ = [
+    "ARM_ENGINES",
+    "ArmEngine",
+    "CompiledArm",
+    "HandsOffArm",
+    "ReferenceArm",
+    "output_columns",
+]
+
+
+def output_columns(n_arm: int) -> dict[str, slice]:
+    """Signal name (sim/diagram.py) -> columns of an engine's ``outputs`` row [units there]."""
+    na = n_arm
+    one = {
+        "driver_torque": OUT_HAND_TORQUE,
+        "column_torque": OUT_COLUMN_TORQUE,
+        "steering_ref_driver": OUT_PLANNED,
+        "sensor_torque": OUT_SENSOR,
+    }
+    cols = {k: slice(i, i + 1) for k, i in one.items()}
+    cols["joint_torque"] = slice(OUT_TAU, OUT_TAU + na)
+    cols["joint_angle_desired"] = slice(OUT_TAU + na, OUT_TAU + 2 * na)
+    cols["right_hand_force_world"] = slice(OUT_TAU + 2 * na, OUT_TAU + 2 * na + 3)
+    cols["left_hand_force_world"] = slice(OUT_TAU + 2 * na + 3, OUT_TAU + 2 * na + 6)
+    return cols
+
+
+class ArmEngine(Protocol):
+    """What the closed loop needs of an arm engine."""
+
+    #: The plant whose state ``q``, ``v`` (arms then wheel) [rad, rad/s] the step advances.
+    plant: ArmWheelPlant
+    #: The last step's outputs, layout :func:`output_columns` (values of the start of the step,
+    #: but the sensor, of the step itself); overwritten by the next step.
+    outputs: np.ndarray
+
+    def step(self, d_raw: float, d_raw_dot: float, d_raw_ddot: float, t_ads: float) -> None:
+        """One physics step under the driver's reference [rad, rad/s, rad/s^2] and the ADS
+        torque on the column [N m]."""
+        ...
+
+
+class ReferenceArm:
+    """Planner, controller and plant as separate readable blocks (module docstring).
+
+    Args:
+        plant: the arm-wheel plant, hands on the rim.
+        table: the planner's posture table.
+        gains: the driver mode's gains (eq. 5).
+        cabin: the cabin's inertial loads, or None.
+    """
+
+    def __init__(
+        self,
+        plant: ArmWheelPlant,
+        table: PostureTable,
+        gains: DriverGains,
+        cabin: CabinLoads | None = None,
+    ) -> None:
+        self.plant, self.table, self.cabin = plant, table, cabin
+        self.controller = MotionController(gains, plant.n_arm)
+        plant.cabin_loads = cabin is not None
+        na = plant.n_arm
+        self.outputs = np.zeros(output_size(na))
+        o = self.outputs
+        self._tau, self._q_d = o[OUT_TAU : OUT_TAU + na], o[OUT_TAU + na : OUT_TAU + 2 * na]
+        self._force = o[OUT_TAU + 2 * na : OUT_TAU + 2 * na + 6]
+
+    def step(self, d_raw: float, d_raw_dot: float, d_raw_ddot: float, t_ads: float) -> None:
+        """One physics step (:class:`ArmEngine`)."""
+        plant, table, out = self.plant, self.table, self.outputs
+        if self.cabin is not None:  # f_cabin at this step's (q, v)
+            self.cabin.generalized_force(plant.q, plant.v, out=plant.cabin_gen_force)
+        terms = plant.compute()
+        d_plan = table.plan(d_raw, d_raw_dot, d_raw_ddot, plant.q[-1], plant.v[-1])
+        q_d, v_d, a_d = table.desired(*d_plan)
+        tau = self.controller.torque(terms, q_d, v_d, a_d, d_plan[0])
+        # The start of the step, logged before advance() refreshes the plant's arrays.
+        out[OUT_HAND_TORQUE], out[OUT_COLUMN_TORQUE] = terms.hand_torque_nm, plant.column_torque_nm
+        out[OUT_PLANNED] = d_plan[0]
+        self._tau[:], self._q_d[:], self._force[:] = tau, q_d, terms.hand_force
+        plant.advance(tau, t_ads)
+        out[OUT_SENSOR] = plant.sensor_torque_nm
+
+
+class CompiledArm:
+    """The planner-controller-plant step as one compiled call (blocks/compiled.py).
+
+    Args:
+        plant: the arm-wheel plant, hands on the rim.
+        table: the planner's posture table.
+        gains: the driver mode's gains (eq. 5).
+        cabin: the cabin's inertial loads, or None.
+    """
+
+    def __init__(
+        self,
+        plant: ArmWheelPlant,
+        table: PostureTable,
+        gains: DriverGains,
+        cabin: CabinLoads | None = None,
+    ) -> None:
+        self.plant, self.cabin = plant, cabin
+        plant.cabin_loads = cabin is not None
+        self.core = CompiledCore(plant, table, gains)
+        self.outputs = self.core.outputs
+        # Without cabin loads the loop calls the core's own step: no extra Python frame.
+        self.step: Callable[[float, float, float, float], None] = (
+            self.core.step if cabin is None else self._step_with_cabin
+        )
+
+    def _step_with_cabin(
+        self, d_raw: float, d_raw_dot: float, d_raw_ddot: float, t_ads: float
+    ) -> None:
+        plant = self.plant
+        self.cabin.generalized_force(plant.q, plant.v, out=plant.cabin_gen_force)  # type: ignore[union-attr]
+        self.core.step(d_raw, d_raw_dot, d_raw_ddot, t_ads)
+
+
+class HandsOffArm:
+    """Hands off the rim: the arms rest in the nominal posture (their gravity torques logged as
+    the joint torques), the wheel turns alone under the column and the ADS.
+
+    Args:
+        plant: the arm-wheel plant built with ``hands_on=False``.
+        table: the posture table (its nominal posture).
+        nominal_torque_nm: the gravity torques of the nominal posture [N m].
+    """
+
+    def __init__(
+        self, plant: ArmWheelPlant, table: PostureTable, nominal_torque_nm: np.ndarray
+    ) -> None:
+        if plant.hands_on:
+            raise ValueError("HandsOffArm needs a plant built with hands_on=False")
+        self.plant = plant
+        na = plant.n_arm
+        self.outputs = np.zeros(output_size(na))
+        self.outputs[OUT_TAU : OUT_TAU + na] = nominal_torque_nm
+        self.outputs[OUT_TAU + na : OUT_TAU + 2 * na] = table.q_nominal
+
+    def step(self, d_raw: float, d_raw_dot: float, d_raw_ddot: float, t_ads: float) -> None:
+        """One physics step (:class:`ArmEngine`); the driver's reference is only logged."""
+        plant, out = self.plant, self.outputs
+        plant.compute()
+        out[OUT_HAND_TORQUE], out[OUT_COLUMN_TORQUE] = 0.0, plant.column_torque_nm
+        out[OUT_PLANNED] = d_raw
+        plant.advance(out[OUT_TAU : OUT_TAU + plant.n_arm], t_ads)
+        out[OUT_SENSOR] = plant.sensor_torque_nm
+
+
+#: Hands-on arm engines by ``simulation.engine`` name: factory
+#: ``(plant, table, gains, cabin) -> ArmEngine``.
+ARM_ENGINES: dict[str, Callable[..., ArmEngine]] = {
+    "compiled": CompiledArm,
+    "reference": ReferenceArm,
+}

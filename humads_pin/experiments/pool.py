@@ -1,0 +1,205 @@
+"""The one process starter of runs: :func:`map_runs` runs tasks here, in forked children, or on
+Dask, and reports each as it finishes.
+
+- ``"here"``: one after the other in this process (a short study on the compiled engine,
+  where starting anything costs more than the runs);
+- ``"forked"``: a forked child per task, ``processes`` at a time (core/forked.py
+  ``fork_each``): the children inherit what this process built (models, compiled code), a task
+  that kills its process (a plug-in that segfaults) fails only its own run, and no child
+  outlives the call;
+- ``"dask"``: every task submitted to a Dask client (a local cluster or a scheduler's).
+
+Whatever the starter, a task computes the same bytes (the tasks share nothing), so results
+are bit-identical. Interrupts: a Ctrl-C or SIGTERM (core/stop.py) stops the loop between
+tasks, the running children are killed, unfinished Dask futures cancelled; what finished was
+already handed to ``on_done``.
+"""
+
+from __future__ import annotations
+
+import pickle
+import uuid
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
+
+from humads_pin.core import stop
+from humads_pin.core.forked import can_fork, fork_each
+
+T = TypeVar("T")
+
+__all__ = ["STARTERS", "Finished", "can_fork", "map_runs", "one_line"]
+
+
+def one_line(exc: BaseException) -> str:
+    """``Type: message`` of an exception on one line."""
+    return f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+
+
+@dataclass(frozen=True)
+class Finished(Generic[T]):
+    """One task done: its result, or why it has none."""
+
+    task: T
+    #: What the task's function returned; None when it failed.
+    result: Any = None
+    #: One line saying why there is no result ("" when there is one).
+    error: str = ""
+    #: The exception the task raised, when there is one to re-raise (here, or pickled back
+    #: from a forked child); None for a process that died.
+    exception: BaseException | None = None
+
+    @property
+    def ok(self) -> bool:
+        """Whether the task returned a result."""
+        return not self.error
+
+
+OnDone = Callable[[Finished[T]], None]
+
+
+def _here(
+    tasks: Sequence[T],
+    fn: Callable[[T], Any],
+    on_done: OnDone,
+    processes: int,
+    more: Callable[[], bool],
+    client: Any,
+    key: Callable[[T], str] | None,
+) -> list[T]:
+    for i, task in enumerate(tasks):
+        stop.check()  # a Ctrl-C Python swallowed (core/stop.py) ends the loop here
+        if not more():
+            return list(tasks[i:])
+        try:
+            result = fn(task)
+        except Exception as exc:
+            on_done(Finished(task, None, one_line(exc), exc))
+            continue
+        on_done(Finished(task, result))
+    return []
+
+
+def _captured(fn: Callable[[T], Any]) -> Callable[[T], tuple[str, Any]]:
+    """``fn`` returning ``("ok", result)`` or ``("raised", exception)``, so the exception's
+    type crosses the pipe from a forked child (an unpicklable one comes as its line)."""
+
+    def call(task: T) -> tuple[str, Any]:
+        try:
+            return "ok", fn(task)
+        except Exception as exc:
+            try:
+                pickle.dumps(exc)
+            except Exception:
+                return "line", one_line(exc)
+            return "raised", exc
+
+    return call
+
+
+def _forked(
+    tasks: Sequence[T],
+    fn: Callable[[T], Any],
+    on_done: OnDone,
+    processes: int,
+    more: Callable[[], bool],
+    client: Any,
+    key: Callable[[T], str] | None,
+) -> list[T]:
+    def done(task: T, value: tuple[str, Any] | None, error: str) -> None:
+        if value is None:  # its process died, or the result could not come back
+            on_done(Finished(task, None, error))
+        elif value[0] == "ok":
+            on_done(Finished(task, value[1]))
+        elif value[0] == "raised":
+            on_done(Finished(task, None, one_line(value[1]), value[1]))
+        else:
+            on_done(Finished(task, None, str(value[1])))
+
+    def go() -> bool:
+        stop.check()  # a Ctrl-C Python swallowed (core/stop.py) ends the loop here
+        return more()
+
+    return fork_each(tasks, _captured(fn), processes, done, go)
+
+
+def _dask(
+    tasks: Sequence[T],
+    fn: Callable[[T], Any],
+    on_done: OnDone,
+    processes: int,
+    more: Callable[[], bool],
+    client: Any,
+    key: Callable[[T], str] | None,
+) -> list[T]:
+    from distributed import as_completed
+
+    if client is None:
+        raise ValueError("map_runs(where='dask') needs a Dask client")
+    tag = uuid.uuid4().hex[:8]
+    futures = {
+        client.submit(
+            fn,
+            task,
+            key=f"{key(task) if key else f'humads-task-{i}'}-{tag}",
+            pure=False,
+        ): task
+        for i, task in enumerate(tasks)
+    }
+    try:
+        for fut in as_completed(futures):
+            stop.check()  # a Ctrl-C Python swallowed (core/stop.py) ends the loop here
+            task = futures.pop(fut)
+            try:
+                result = fut.result()
+            except Exception as exc:  # the worker died (KilledWorker), cancelled, comm error
+                fut.release()
+                on_done(Finished(task, None, one_line(exc), exc))
+                continue
+            fut.release()
+            on_done(Finished(task, result))
+    finally:
+        if futures:  # interrupted: nothing keeps running for a sweep that stopped
+            client.cancel(list(futures))
+    return []
+
+
+#: ``where`` -> its starter (module docstring).
+STARTERS: dict[str, Callable[..., list[Any]]] = {"here": _here, "forked": _forked, "dask": _dask}
+
+
+def map_runs(
+    tasks: Sequence[T],
+    fn: Callable[[T], Any],
+    on_done: OnDone,
+    *,
+    where: str = "here",
+    processes: int = 1,
+    more: Callable[[], bool] = lambda: True,
+    client: Any = None,
+    key: Callable[[T], str] | None = None,
+) -> list[T]:
+    """Run ``fn(task)`` for every task and call ``on_done(Finished)`` here as each finishes.
+
+    Args:
+        tasks: The tasks, in the order they start.
+        fn: The work of one task. For ``"dask"`` it is pickled: a module-level function or a
+            ``functools.partial`` of one.
+        on_done: Called in this process for each finished task, success or failure; an
+            exception it raises stops the call (its children killed, futures cancelled).
+        where: ``"here"``, ``"forked"`` or ``"dask"`` (module docstring); ``"forked"`` where
+            this process cannot fork (``can_fork``) runs here.
+        processes: Children at a time for ``"forked"``.
+        more: Asked before each task starts (``"here"``, ``"forked"``): once it says no, no
+            task starts.
+        client: The Dask client, for ``"dask"``.
+        key: A task's Dask key prefix (unique per task), for ``"dask"``.
+
+    Returns:
+        The tasks never started (``more`` said no).
+    """
+    if where not in STARTERS:
+        raise ValueError(f"where={where!r}: allowed: {', '.join(STARTERS)}")
+    if where == "forked" and not can_fork():
+        where = "here"
+    return STARTERS[where](tasks, fn, on_done, max(1, processes), more, client, key)

@@ -1,0 +1,205 @@
+"""The one HDF5 layout of a run, shared by every result file: ``overtake.h5`` and ``run.h5``
+(one group per run under ``runs/``), a sweep's part files (``run``) and ``sweep.h5`` (the parts'
+groups under ``runs/``).
+
+A run's group holds its signals (every ``log_every``-th physics step; datasets with ``unit``,
+``description`` and ``sha256`` attributes), a ``metrics`` group (one attribute per metric,
+booleans as 0/1) and the attributes ``condition``, ``mode``, ``dt_s`` (the physics step [s]),
+``log_every``, ``joint_names`` and ``nominal_joint_torque_nm`` (JSON), ``sim_time_s`` and
+``wall_time_s``; each file adds its own attributes beside them (a sweep's status, a road run's
+score). The file's root attribute ``humads_pin_layout`` is the layout's version
+(:data:`LAYOUT_VERSION`): files of 0.2, written before the attribute, are version 2 (the same
+run groups), and a file of a version this code does not know is refused, naming it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from humads_pin.core.config import quote
+from humads_pin.core.errors import InputError
+from humads_pin.core.resources import VERSION
+from humads_pin.scenario.conditions import CONDITIONS
+from humads_pin.scenario.scenario import Scenario
+from humads_pin.sim.diagram import SIGNALS
+from humads_pin.sim.result import RunResult
+from humads_pin.store.hdf5 import Signal, verify_datasets, write_hdf5
+
+#: Root attribute naming the layout's version.
+LAYOUT_ATTR = "humads_pin_layout"
+#: The version this code writes: 3 added the attribute (and run.h5's joint names and timing).
+LAYOUT_VERSION = 3
+#: The version of a file without the attribute (humads-pin 0.2).
+UNVERSIONED = 2
+#: Versions this code reads.
+READABLE_LAYOUTS = (UNVERSIONED, LAYOUT_VERSION)
+
+
+def layout_version(f: Any, path: str | Path) -> int:
+    """The layout version of an open result file; InputError for one this code cannot read."""
+    raw = f.attrs.get(LAYOUT_ATTR)
+    if raw is None:
+        return UNVERSIONED
+    try:
+        version = int(raw)
+    except (TypeError, ValueError):
+        version = -1
+    if version not in READABLE_LAYOUTS or str(version) != str(raw).strip():
+        raise InputError(
+            f"{path}: layout version {quote(raw if version < 0 else version)} "
+            f"({LAYOUT_ATTR}); humads-pin {VERSION} reads versions "
+            f"{', '.join(map(str, READABLE_LAYOUTS))}: a file of a newer humads-pin needs that "
+            "version to read it"
+        )
+    return version
+
+
+def run_key(r: RunResult) -> str:
+    """A run's group name in a result file: ``condition__mode``."""
+    return f"{r.condition}__{r.mode}"
+
+
+def stored_metrics(metrics: Mapping[str, Any]) -> dict[str, int | float]:
+    """Metrics as attributes: booleans as 0/1, every other value a float."""
+    return {k: (int(v) if isinstance(v, bool) else float(v)) for k, v in metrics.items()}
+
+
+def read_metrics(g: Any) -> dict[str, float | bool]:
+    """A run group's metrics (booleans were stored as integers, the rest as floats)."""
+    return {
+        k: (bool(v) if isinstance(v, np.integer) else float(v))
+        for k, v in g["metrics"].attrs.items()
+    }
+
+
+def group_tree(
+    condition: str,
+    mode: str,
+    metrics: Mapping[str, Any],
+    *,
+    dt_s: float | None = None,
+    log_every: int | None = None,
+    signals: Mapping[str, np.ndarray] | None = None,
+    joint_names: Sequence[str] | None = None,
+    nominal_joint_torque_nm: Sequence[float] | None = None,
+    sim_time_s: float | None = None,
+    wall_time_s: float | None = None,
+) -> dict[str, Any]:
+    """A run's group (module docstring) from its parts, for ``store.hdf5.write_hdf5``;
+    ``signals`` already decimated. Parts that are None are left out (a failed sweep run has
+    only its condition, mode and no metrics)."""
+    tree: dict[str, Any] = {
+        "condition": condition,
+        "mode": mode,
+        "metrics": stored_metrics(metrics),
+    }
+    if signals:
+        tree["signals"] = {
+            k: Signal(v, *SIGNALS.get(k, ("", ""))) for k, v in signals.items()
+        }
+    optional = {
+        "dt_s": dt_s,
+        "log_every": log_every,
+        "joint_names": list(joint_names) if joint_names is not None else None,
+        "nominal_joint_torque_nm": (
+            [float(x) for x in nominal_joint_torque_nm]
+            if nominal_joint_torque_nm is not None
+            else None
+        ),
+        "sim_time_s": sim_time_s,
+        "wall_time_s": wall_time_s,
+    }
+    tree.update({k: v for k, v in optional.items() if v is not None})
+    return tree
+
+
+def run_group(r: RunResult, every: int) -> dict[str, Any]:
+    """The group of a simulated run: its signals every ``every``-th step, with units."""
+    return group_tree(
+        r.condition,
+        r.mode,
+        r.metrics,
+        dt_s=r.dt_s,
+        log_every=every,
+        signals={k: v[::every] for k, v in r.signals.items()},
+        joint_names=r.joint_names,
+        nominal_joint_torque_nm=r.nominal_joint_torque_nm,
+        sim_time_s=r.sim_time_s,
+        wall_time_s=r.wall_time_s,
+    )
+
+
+def write_result_file(path: Path, tree: Mapping[str, Any], parameters: Any) -> Path:
+    """Write a result file atomically, stamped with the layout version."""
+    return write_hdf5(path, {LAYOUT_ATTR: LAYOUT_VERSION, **tree}, parameters)
+
+
+def _attr(g: Any, key: str, path: Path, what: str) -> Any:
+    try:
+        return g.attrs[key]
+    except KeyError:
+        raise InputError(
+            f"{path}: {g.name} has no attribute {key!r}; expected a file written by {what}"
+        ) from None
+
+
+def read_run(
+    g: Any, name: str, scenario: Scenario, path: Path, required_metrics: Sequence[str] = ()
+) -> RunResult:
+    """One run group as a RunResult, every signal read in full, checked against its checksum
+    and against sim.diagram.SIGNALS; ``dt_s`` of the result is the spacing of the stored
+    samples (physics dt x log_every). InputError names what is wrong."""
+    what = "humads overtake"
+    cond, mode = str(_attr(g, "condition", path, what)), str(_attr(g, "mode", path, what))
+    if cond not in CONDITIONS:
+        raise InputError(f"{path}: run {name!r} has unknown condition {quote(cond)}")
+    if "signals" not in g or "metrics" not in g:
+        raise InputError(f"{path}: run {name!r} has no signals or metrics group")
+    missing = [k for k in SIGNALS if k not in g["signals"]]
+    if missing:
+        raise InputError(
+            f"{path}: run {name!r} lacks signal(s) {', '.join(missing)}; expected a file "
+            f"written by {what}"
+        )
+    verify_datasets(g["signals"])  # damaged bytes: OSError, for the caller to report
+    signals = {k: np.asarray(ds[()]) for k, ds in g["signals"].items()}
+    n = len(signals["time"])
+    for k, v in signals.items():
+        if v.dtype.kind not in "fiu" or v.ndim < 1 or len(v) != n:
+            raise InputError(
+                f"{path}: run {name!r} signal {k!r} is not a numeric series of {n} samples "
+                f"(dtype {v.dtype}, shape {v.shape})"
+            )
+    metrics = read_metrics(g)
+    missing = [k for k in required_metrics if k not in metrics]
+    if missing:
+        raise InputError(f"{path}: run {name!r} lacks metric(s) {', '.join(missing)}")
+    every = int(_attr(g, "log_every", path, what))
+    dt = float(_attr(g, "dt_s", path, what))
+    if not (math.isfinite(dt) and dt > 0 and every >= 1):
+        raise InputError(
+            f"{path}: run {name!r} has dt_s={dt!r}, log_every={every!r}; allowed: > 0"
+        )
+    names = tuple(json.loads(_attr(g, "joint_names", path, what)))
+    nominal = np.asarray(json.loads(_attr(g, "nominal_joint_torque_nm", path, what)), dtype=float)
+    if len(names) != len(nominal) or "r_shoulder_flexion" not in names:
+        raise InputError(f"{path}: run {name!r} has inconsistent joint_names / nominal torques")
+    return RunResult(
+        cond,
+        mode,
+        scenario,
+        names,
+        nominal,
+        signals,
+        dt * every,
+        sim_time_s=float(g.attrs.get("sim_time_s", math.nan)),
+        wall_time_s=float(g.attrs.get("wall_time_s", math.nan)),
+        metrics=metrics,
+        hands_on=CONDITIONS[cond].driver_on_wheel,
+    )
