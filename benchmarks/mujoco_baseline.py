@@ -7,10 +7,13 @@ The MuJoCo loop is written as a MuJoCo user would: NumPy glue around ``mj_step1`
 grip points have no exact MuJoCo element (a tendon or weld is not a point-to-point linear
 spring-damper between two moving bodies), so they are applied as generalised forces
 ``qfrc_applied = J_rel^T F`` from ``mj_jacBody`` each step, explicitly: this is our "explicit"
-grip scheme, and the script checks that MuJoCo follows it to rounding. The controller is eq. 5
-with tau = M_aa a + b_a from ``mj_fullM`` and ``qfrc_bias``; the planner is our posture table
-(the same Python calls as the reference loop). The column torque, eq. 7, is applied with the
-grips (MuJoCo's joint damping would be integrated implicitly, a different scheme).
+grip scheme, and the script checks that MuJoCo follows it to rounding. Everything that is not
+MuJoCo's job (kinematics, mass matrix, bias forces, the step) is our kernels
+(humads_pin.kernels), the very functions the compiled core runs: the grip force law, the
+column torque (eq. 7, applied with the grips: MuJoCo's joint damping would be integrated
+implicitly, a different scheme), the planner's reach saturation and posture spline, the
+controller (eq. 5 with tau = M_aa a + b_a from ``mj_fullM`` and ``qfrc_bias``) and the column
+sensor.
 
 The URDF's massless shoulder links (the three shoulder joints share one centre) are given a
 tiny mass to pass MuJoCo's compiler (``boundmass``), then set back to zero, so the mass matrix
@@ -20,7 +23,6 @@ and bias forces agree with Pinocchio's to rounding; the script prints the differ
 from __future__ import annotations
 
 import argparse
-import copy
 import math
 import statistics
 import time
@@ -45,6 +47,15 @@ from humads_pin.blocks.compiled import (
 from humads_pin.blocks.controller import TENSE, DriverGains, MotionController
 from humads_pin.blocks.planner import PostureTable
 from humads_pin.blocks.plant import ArmWheelPlant, load_model
+from humads_pin.kernels.column import column_torque
+from humads_pin.kernels.controller import force_term, inverse_dynamics_arm, motion_acceleration
+from humads_pin.kernels.grip import (
+    generalized_grip_force,
+    grip_force,
+    hand_torque_on_wheel,
+    sensor_torque,
+)
+from humads_pin.kernels.planner import plan_reach, spline_interval, spline_rates
 
 DT_S = 5e-3
 URDF = "driver_wheel.urdf"
@@ -134,10 +145,11 @@ class MujocoLoop:
         na = plant.n_arm
         if not np.array_equal(np.sort(perm[:na]), np.arange(na)) or perm[na] != na:
             raise RuntimeError("expected the arm dofs first and the wheel last in MuJoCo")
-        # The posture table in MuJoCo's joint order (same splines, columns permuted).
-        self.table = copy.copy(table)
+        # The posture table's splines in MuJoCo's joint order (columns permuted).
+        self.table = table
         inv = np.argsort(perm[:na])
-        self.table._coef = np.ascontiguousarray(table._coef[:, :, inv])
+        self.coef = np.ascontiguousarray(table.spline_coefficients[:, :, inv])
+        self.grid = table.spline_grid
         self.gains, self.na, self.w = gains, na, na
         self.k, self.c = plant.grip.stiffness_n_per_m, plant.grip.damping_ns_per_m
         self.k_col, self.c_col = plant.column.stiffness_nm_per_rad, plant.column.damping_nms_per_rad
@@ -146,6 +158,9 @@ class MujocoLoop:
         self.rims = [m.body(n).id for n in RIM_FRAMES]
         nv = m.nv
         self.jh, self.jr = np.zeros((6, nv)), np.zeros((6, nv))
+        self.jrel, self.dp, self.force = np.zeros((6, nv)), np.zeros(6), np.zeros(6)
+        self.desired = np.zeros((3, na))
+        self.acc, self.tmp6 = np.zeros(na), np.zeros(6)
         self.mfull = np.zeros((nv, nv))
         self.plant = plant
         self.inv_arm = inv  # plant order of MuJoCo's arm dofs
@@ -162,39 +177,48 @@ class MujocoLoop:
         q, v, xpos = d.qpos, d.qvel, d.xpos
         jh, jr = self.jh, self.jr
         (hr, hl), (rr, rl) = self.hands, self.rims
-        dp = np.concatenate((xpos[hr] - xpos[rr], xpos[hl] - xpos[rl]))
+        dp = self.dp
+        dp[0:3], dp[3:6] = xpos[hr] - xpos[rr], xpos[hl] - xpos[rl]
         mujoco.mj_jacBody(m, d, jh[0:3], None, hr)
         mujoco.mj_jacBody(m, d, jh[3:6], None, hl)
         mujoco.mj_jacBody(m, d, jr[0:3], None, rr)
         mujoco.mj_jacBody(m, d, jr[3:6], None, rl)
-        jrel = jh - jr
-        force = -self.k * dp - self.c * (jrel @ v)  # rim on hands
-        col = -(self.k_col * q[w] + self.c_col * v[w])
-        # Planner (our posture table, as the reference loop calls it).
+        jrel, force = self.jrel, self.force
+        grip_force(dp, jh, jr, v, self.k, self.c, jrel, force)  # rim on hands
+        col = column_torque(self.k_col, self.c_col, q[w], v[w])
+        # Planner: the reach saturation and the posture spline (kernels.planner).
         table, delta = self.table, q[w]
-        d_r, d_r_dot, d_r_ddot = r0, r1, r2
-        ea, ra = table.error_reach[0], table.reach[0]
-        if not (-ea <= r0 - delta <= ea and -ra <= r0 <= ra):
-            d_r, d_r_dot, d_r_ddot = table.plan(r0, r1, r2, delta, v[w])
-        q_d, v_d, a_d = table.desired(d_r, d_r_dot, d_r_ddot)
-        # Controller, eq. 5, and eq. 3 as M_aa a + b_a.
-        a = a_d - g.kd_per_s * (v[:na] - v_d) - g.kp_per_s2 * (q[:na] - q_d)
+        (ea, el), (ra, rl) = table.error_reach, table.reach
+        d_r, d_r_dot, d_r_ddot = plan_reach(r0, r1, r2, delta, v[w], ea, el, ra, rl)
+        i, x = spline_interval(d_r, *self.grid)
+        if i < 0:
+            table.evaluate(d_r)  # raises the planner's own error
+        q_d, v_d, a_d = self.desired
+        spline_rates(self.coef, i, x, d_r_dot, d_r_ddot, q_d, v_d, a_d)
+        # Controller, eq. 5 with its force term, and eq. 3 as M_aa a + b_a (kernels.controller).
+        a = self.acc
+        motion_acceleration(q, v, q_d, v_d, a_d, g.kp_per_s2, g.kd_per_s, a)
         if g.kf != 0.0:
-            err = g.kgs_n_per_rad * (delta - d_r)
-            a += g.kf * ((jr[:, w] * (-err / self.radius) + force) @ jh[:, :na])
+            force_term(
+                a, g.kf, g.kgs_n_per_rad, delta, d_r, self.radius, jr[:, w], force, jh, self.tmp6
+            )
         full_m(m, d, self.mfull)
-        tau = self.mfull[:na, :na] @ a + d.qfrc_bias[:na]
+        tau = np.empty(na)
+        inverse_dynamics_arm(self.mfull, d.qfrc_bias, a, tau)
         f = d.qfrc_applied
-        f[:] = force @ jrel
+        generalized_grip_force(force, jrel, f)
         f[:na] += tau
         f[w] += wheel_torque_nm + col
         rate = v[w]
         mujoco.mj_step2(m, d)
-        # The outputs the closed loop logs (CompiledCore's interface), in the plant's order.
-        self.tau, self.q_d, self.hand_force = tau, q_d, force
-        self.hand_torque_nm = -float(jr[:, w] @ force)
+        # The outputs the closed loop logs (CompiledCore's interface), in the plant's order;
+        # explicit grips: the step's force is the start-of-step force.
+        self.tau, self.q_d, self.hand_force = tau, q_d.copy(), force.copy()
+        self.hand_torque_nm = hand_torque_on_wheel(jr, force, w)
         self.column_torque_nm, self.planned_rad = col, d_r
-        self.sensor_torque_nm = self.hand_torque_nm - self.j_wheel * (v[w] - rate) / m.opt.timestep
+        self.sensor_torque_nm = sensor_torque(
+            self.hand_torque_nm, self.j_wheel, v[w] - rate, m.opt.timestep, 0.0
+        )
 
 
 class MujocoCore(MujocoLoop):
@@ -222,11 +246,20 @@ def closed_loop_rtfs(model, m, repeats: int) -> None:
     import dataclasses
 
     from humads_pin.scenario.conditions import CONDITIONS, STUDY_CONDITIONS
-    from humads_pin.scenario.scenario import ENGINES, load_scenario
+    from humads_pin.scenario.scenario import load_scenario
     from humads_pin.sim.loop import simulate
-from humads_pin.sim.models import Models
+    from humads_pin.sim.models import Models
 
-    ENGINES["mujoco"] = lambda plant, table, gains: MujocoCore(m, plant, table, gains)
+    try:  # the engine registry: blocks/arm.py, factories (plant, table, gains, cabin)
+        from humads_pin.blocks.arm import ARM_ENGINES
+
+        ARM_ENGINES["mujoco"] = lambda plant, table, gains, cabin=None: MujocoCore(
+            m, plant, table, gains
+        )
+    except ImportError:  # the registry's earlier home
+        from humads_pin.scenario.scenario import ENGINES  # type: ignore[attr-defined]
+
+        ENGINES["mujoco"] = lambda plant, table, gains: MujocoCore(m, plant, table, gains)
     base = load_scenario()
     models = Models(base)
     scen = {

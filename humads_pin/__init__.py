@@ -20,8 +20,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from humads_pin.core.resources import PACKAGE_DIR
-from humads_pin.core.resources import VERSION as __version__
+from humads_pin.core.resources import PACKAGE_DIR as PACKAGE_DIR
+from humads_pin.core.resources import VERSION as __version__  # noqa: F401
 
 #: Public name -> the module that defines it.
 _API: dict[str, str] = {

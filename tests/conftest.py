@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 import tempfile
+import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -24,6 +27,57 @@ def pytest_configure(config):
 def pytest_unconfigure(config):
     if getattr(config, "_humads_cache", None):
         shutil.rmtree(config._humads_cache, ignore_errors=True)
+
+
+def end_dask_threads() -> None:
+    """End the pool threads distributed keeps for the life of the process once an in-process
+    Dask scheduler or client has used them: closing the client and the cluster does not end
+    them. They are the offload executor's one "Dask-Offload" thread (any scheduler in this
+    process starts it: ``Scheduler.update_graph`` offloads the graph's materialisation, e.g.
+    when a sweep here hands its remaining runs to a local cluster) and the futures' callback
+    thread. Each pool is shut down (its idle thread ends) and replaced by a fresh one, which
+    starts no thread until it is used, so a later test can use Dask again.
+
+    Both are private attributes of distributed: if it renames them, nothing is done here and
+    ``_no_thread_outlives_its_test`` names the thread left, rather than passing silently."""
+    utils = sys.modules.get("distributed.utils")
+    offload = getattr(utils, "_offload_executor", None)
+    if isinstance(offload, ThreadPoolExecutor) and offload._threads:
+        offload.shutdown(wait=True)
+        utils._offload_executor = ThreadPoolExecutor(
+            max_workers=1, thread_name_prefix="Dask-Offload"
+        )
+    client = sys.modules.get("distributed.client")
+    future = getattr(client, "Future", None)
+    callbacks = getattr(future, "_cb_executor", None)
+    if isinstance(callbacks, ThreadPoolExecutor):
+        callbacks.shutdown(wait=True)
+        future._cb_executor = None  # made again when next needed
+
+
+#: How long a thread a test started may take to end after the test (a closed Dask client's
+#: event-loop thread ends a moment after ``close`` returns): a bound on a wait, not on speed.
+_THREAD_END_S = 10.0
+
+
+@pytest.fixture(autouse=True)
+def _no_thread_outlives_its_test():
+    """Every test ends with the threads it found: none it started is left alive.
+
+    A thread left behind would make ``core.forked.can_fork`` false in every later test of the
+    same process (pytest-xdist worker), so forked code would run serially there, or on Dask,
+    depending on which tests ran before. Dask's idle pool threads are ended here
+    (``end_dask_threads``); any other thread left fails the test that left it, at teardown,
+    naming it, instead of a later test that happens to fork."""
+    before = set(threading.enumerate())
+    yield
+    end_dask_threads()
+    left = [t for t in threading.enumerate() if t not in before]
+    for t in left:
+        if not isinstance(t, threading._DummyThread):  # a foreign thread cannot be joined
+            t.join(_THREAD_END_S / len(left))
+    left = [t for t in left if t.is_alive()]
+    assert not left, f"threads this test started are still alive: {[t.name for t in left]}"
 
 
 @pytest.fixture(scope="session")

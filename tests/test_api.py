@@ -240,3 +240,32 @@ def test_module_commands_still_work():
 
 def test_simulation_error_class_is_exit_3():
     assert SimulationError.exit_code == 3 and InputError.exit_code == 2
+
+
+def test_study_results_are_the_same_whatever_the_starter():
+    """experiments/pool.py: the study here (one process) and in forked children gives the
+    same bytes; a run's score comes with it."""
+    import dataclasses
+
+    import numpy as np
+
+    from humads_pin.experiments.run import score_of
+    from humads_pin.experiments.study import run_study
+    from humads_pin.scenario.scenario import load_scenario
+
+    sc = load_scenario()
+    sc = dataclasses.replace(sc, timing=dataclasses.replace(sc.timing, analysis_s=2.0))
+    pairs = [("mc", "tense"), ("conflict2", "relaxed"), ("ads_only", "hands_off")]
+    here = run_study(sc, pairs, progress=False, workers=1)
+    forked = run_study(sc, pairs, progress=False, workers=2)
+    for a, b in zip(here, forked, strict=True):
+        assert (a.condition, a.mode) == (b.condition, b.mode)
+        assert list(a.metrics) == list(b.metrics)
+        # Bit for bit (NaN where a metric is undefined, hands off).
+        assert np.array_equal(
+            np.array(list(a.metrics.values()), float),
+            np.array(list(b.metrics.values()), float),
+            equal_nan=True,
+        )
+        assert all(np.array_equal(a.signals[k], b.signals[k], equal_nan=True) for k in a.signals)
+        assert score_of(a) == score_of(b) and score_of(a)["kind"] == "overtake"

@@ -114,7 +114,7 @@ def test_engines_agree_with_cabin_loads_on(default_scenario):
     from humads_pin.blocks.controller import DRIVER_MODES
     from humads_pin.scenario.conditions import CONDITIONS
     from humads_pin.sim.loop import simulate
-from humads_pin.sim.models import Models
+    from humads_pin.sim.models import Models
 
     on = dataclasses.replace(default_scenario, cabin=CabinParams(inertial_loads=True))
     models = Models(on)

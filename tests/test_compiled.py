@@ -12,8 +12,8 @@ import re
 
 import numpy as np
 import pytest
-from humads_pin.plant import compiled
 
+from humads_pin.blocks import compiled
 from humads_pin.blocks.compiled import CompiledCore
 from humads_pin.blocks.controller import RELAXED, TENSE, MotionController
 from humads_pin.blocks.plant import GRIP_SCHEMES, ArmWheelPlant
@@ -110,7 +110,7 @@ def test_compiled_matches_reference_every_step(driver_model, posture_table, gain
         core.hand_torque_step_nm,
         core.sensor_torque_nm,
     ]
-    assert pc.t_s == pr.t_s and pc._steps == pr._steps == n
+    assert pc.t_s == pr.t_s and pc.step_count == pr.step_count == n
     # The input really was demanding: the reach saturations acted, the wheel turned far.
     assert ref.saturated > n // 10 and beyond_reach > n // 20
     assert wheel_max > 0.5
@@ -151,7 +151,7 @@ def test_divergence_raises_like_the_plant(driver_model, posture_table):
     assert same[0] == same[1]
     assert "(bound 100 rad/s)" in messages[1]
     assert ref.plant.t_s == core.plant.t_s
-    assert core.plant._steps % 64 == 0
+    assert core.plant.step_count % 64 == 0
 
 
 def test_outside_table_raises_and_keeps_the_state(driver_model, posture_table):

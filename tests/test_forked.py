@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from humads_pin.core import forked
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux")
@@ -18,9 +19,12 @@ pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fo
 
 @pytest.fixture(autouse=True)
 def _single_threaded():
-    """Every test here starts where forking is allowed: a thread left by another test (a Dask
-    client, say) would make the helpers run serially, and these tests meaningless."""
-    assert forked.can_fork(), f"threads alive: {threading.enumerate()}"
+    """Every test here starts, and ends, where forking is allowed: a thread left by another
+    test (Dask's, say; conftest's ``_no_thread_outlives_its_test`` ends those and fails a test
+    that leaves any other) would make the helpers run serially, and these tests meaningless."""
+    assert forked.can_fork(), f"threads alive: {[t.name for t in threading.enumerate()]}"
+    yield
+    assert forked.can_fork(), f"threads alive: {[t.name for t in threading.enumerate()]}"
 
 
 def _writer(folder: Path, cost_s: float = 0.02):
@@ -60,15 +64,15 @@ def test_items_of_uneven_cost_even_out(tmp_path):
             time.sleep(cost.get(item, 0.05))
             (tmp_path / f"{item}.{os.getpid()}").write_text("")
 
-    t0 = time.monotonic()
     forked.run_split(list(range(12)), work, processes=2)
-    wall = time.monotonic() - t0
     done = _done(tmp_path)
     assert sorted(done) == list(range(12))
+    assert all(len(pids) == 1 for pids in done.values())
     (slow_pid,) = done[0]
-    # Whoever took the slow item did few others; fixed halves would be 0.6 + 5 x 0.05 s.
+    # Whoever took the slow item did few others (fixed halves would give it six), and the
+    # other process did the rest.
     assert sum(slow_pid in p for p in done.values()) <= 3
-    assert wall < 0.6 + 5 * 0.05
+    assert len(set().union(*done.values())) == 2
 
 
 def test_a_failed_child_chunk_is_redone_here(tmp_path):
@@ -114,6 +118,7 @@ def test_an_error_here_ends_the_children_at_once(tmp_path):
         if os.getpid() != parent:
             (tmp_path / f"child.{os.getpid()}").write_text("")
             time.sleep(60)
+            (tmp_path / "finished").write_text("")  # only if it was left to run out
             return
         deadline = time.monotonic() + 10
         while not list(tmp_path.glob("child.*")):  # the child is running
@@ -121,12 +126,11 @@ def test_an_error_here_ends_the_children_at_once(tmp_path):
             time.sleep(0.01)
         raise KeyboardInterrupt  # Ctrl-C while the parent draws its own chunk
 
-    t0 = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
         forked.run_split([1, 2], work, processes=2, cleanup=cleaned.append)
-    assert time.monotonic() - t0 < 20
     (child,) = (int(p.name.split(".")[1]) for p in tmp_path.glob("child.*"))
     assert cleaned == [child]
+    assert not (tmp_path / "finished").exists()  # killed, not waited for
     with pytest.raises(ProcessLookupError):  # killed and reaped
         os.kill(child, 0)
 
@@ -180,8 +184,11 @@ def test_fork_each_interrupted_ends_its_children(tmp_path):
 
     def fn(x):
         if x == "slow":
-            mark.write_text(str(os.getpid()))
+            tmp = tmp_path / "slow.pid.tmp"
+            tmp.write_text(str(os.getpid()))
+            tmp.replace(mark)  # whole, or not there: the parent reads it as soon as it exists
             time.sleep(60)
+            (tmp_path / "finished").write_text("")  # only if it was left to run out
         return x
 
     def done(t, r, e):
@@ -191,12 +198,11 @@ def test_fork_each_interrupted_ends_its_children(tmp_path):
             time.sleep(0.01)
         raise KeyboardInterrupt  # Ctrl-C while it still runs
 
-    t0 = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
         forked.fork_each([1, "slow"], fn, 2, done)
-    assert time.monotonic() - t0 < 20
     with pytest.raises(ProcessLookupError):  # killed and reaped
         os.kill(int(mark.read_text()), 0)
+    assert not (tmp_path / "finished").exists()  # killed, not waited for
 
 
 def test_default_processes():
@@ -246,3 +252,24 @@ def test_an_interrupt_at_any_moment_leaves_no_child():
         stop.REQUESTED.clear()
         signal.signal(signal.SIGINT, old_int)
         signal.signal(signal.SIGALRM, old_alrm)
+
+
+def test_dask_pool_threads_are_ended_after_a_test():
+    """The thread an in-process Dask scheduler leaves (distributed's "Dask-Offload" pool,
+    started by ``Scheduler.update_graph`` and never ended by closing the cluster) stops
+    forking here until conftest's ``end_dask_threads`` ends it; Dask still works after."""
+    import asyncio
+
+    from conftest import end_dask_threads
+
+    utils = pytest.importorskip("distributed.utils")
+
+    def offloaded():
+        return threading.current_thread().name
+
+    assert asyncio.run(utils.offload(offloaded)).startswith("Dask-Offload")
+    assert not forked.can_fork()
+    end_dask_threads()
+    assert forked.can_fork(), f"threads alive: {[t.name for t in threading.enumerate()]}"
+    assert asyncio.run(utils.offload(offloaded)).startswith("Dask-Offload")  # a fresh pool
+    end_dask_threads()

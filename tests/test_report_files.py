@@ -157,3 +157,30 @@ def test_sweep_axis_labels_name_words_and_units():
     assert (
         pretty_label("right_elbow_actuation_effort_nms") == "right elbow actuation effort [N m s]"
     )
+
+
+def test_layout_version_0_2_read_newer_refused(study, tmp_path):
+    """Every result file carries humads_pin_layout; a 0.2 file (no attribute: version 2) is
+    read, a newer version is refused with one line naming it (exit 2, nothing written)."""
+    from humads_pin.store.runs import LAYOUT_ATTR, LAYOUT_VERSION
+    from humads_pin.store.study import load_study
+
+    write_study([study[("mc", "tense")]], tmp_path, figures=False)
+    path = tmp_path / "overtake.h5"
+    with h5py.File(path, "a") as f:
+        assert f.attrs[LAYOUT_ATTR] == LAYOUT_VERSION
+        del f.attrs[LAYOUT_ATTR]  # what humads-pin 0.2 wrote
+    (old,) = load_study(path)
+    assert old.metrics == study[("mc", "tense")].metrics
+    with h5py.File(path, "a") as f:
+        f.attrs[LAYOUT_ATTR] = LAYOUT_VERSION + 1
+    res = _report([str(path), "--out", str(tmp_path / "newer")])
+    assert res.exit_code == 2
+    assert (
+        res.stderr.strip().splitlines()
+        == [
+            res.stderr.strip(),
+        ]
+        and f"layout version {LAYOUT_VERSION + 1}" in res.stderr
+    )
+    assert not (tmp_path / "newer").exists()

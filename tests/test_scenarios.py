@@ -106,8 +106,11 @@ def test_bad_road_values_are_one_line(tmp_path):
     with pytest.raises(InputError, match="segment type"):
         load_scenario(bad)
     bad.write_text('score = "slalom"\n')
-    with pytest.raises(InputError, match="score kind"):
-        load_scenario(bad)
+    # The scores sit above the scenario layer: checked before any run (experiments/run.py).
+    from humads_pin.experiments.run import check_scenario
+
+    with pytest.raises(InputError, match="unknown score kind 'slalom'"):
+        check_scenario(load_scenario(bad))
     code, out, err = _cli("run", str(bad))
     assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
 
@@ -163,7 +166,7 @@ def test_bad_speed_is_exit_2_and_nothing_written(tmp_path):
 )
 def test_dlc_tense_driver_faster_entry_never_hits_fewer_cones():
     from humads_pin.analysis.score import score_run
-    from humads_pin.experiments.study import run
+    from humads_pin.experiments.run import run
     from humads_pin.sim.models import Models
 
     sc = load_scenario("iso3888_1")
@@ -181,7 +184,7 @@ def test_distracted_driver_drifts_at_the_set_rate_and_the_assist_stops_it():
     lateral error grows as drift x time (straight road). Assisted: the departure is stopped."""
     from humads_pin.analysis.metrics import lateral_error_m
     from humads_pin.analysis.score import score_run
-    from humads_pin.experiments.study import run
+    from humads_pin.experiments.run import run
     from humads_pin.sim.models import Models
 
     sc = load_scenario("lane_departure")
@@ -205,7 +208,7 @@ def test_gust_pushes_the_car_the_way_the_force_acts():
     """A straight road, a constant-heading manual driver absent (hands off, the ADS drives):
     a rightward gust gives a rightward (negative) peak Frenet error."""
     from humads_pin.analysis.metrics import lateral_error_m
-    from humads_pin.experiments.study import run
+    from humads_pin.experiments.run import run
 
     sc = load_scenario("curve_crosswind")
     road = dataclasses.replace(sc.road, segments=(Straight(600.0),))
@@ -279,7 +282,7 @@ def test_yielding_assist_rejects_bad_parameters():
 
 def test_speed_profile_is_tracked_by_eq1_along_the_path(tmp_path):
     """eq. 1's virtual lead runs along the path at v(s): the car follows a speed step."""
-    from humads_pin.experiments.study import run
+    from humads_pin.experiments.run import run
 
     toml = tmp_path / "ramp.toml"
     toml.write_text(

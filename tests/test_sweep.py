@@ -123,9 +123,11 @@ def test_worker_reuses_models_and_reports_failures_as_data(tmp_path):
             '"timing.analysis_s" = [1.0, 60.0]\n',
         )
     )
-    sw._MODELS.clear()
-    out = [sw.run_one(r.scenario, r.condition, r.mode, save_signals=True) for r in runs]
-    assert len(sw._MODELS) == 1  # the ADS gain and the duration do not touch the model
+    from humads_pin.experiments import run
+
+    run.clear_models()
+    out = [sw.run_record(r.scenario, r.condition, r.mode, save_signals=True) for r in runs]
+    assert len(run.cached_keys()) == 1  # the ADS gain and the duration do not touch the model
     assert [o["status"] for o in out] == ["ok", "failed", "ok", "failed"]
     assert out[1]["error"].startswith("InputError: reference covers")
     every = runs[0].scenario.simulation.log_every
@@ -500,7 +502,7 @@ def test_plots_blitted_drawn_whole_and_forked_agree(tmp_path):
     spine: draw order), and two processes write the same bytes as one."""
     import matplotlib.image
 
-    from humads_pin.sweep import store
+    from humads_pin.store import sweep as store
 
     spec, runs = _plan(
         _spec(
@@ -528,7 +530,7 @@ def test_plots_blitted_drawn_whole_and_forked_agree(tmp_path):
     whole = tmp_path / "whole"
     whole.mkdir()
     ok = [(r, records[r.run_id]) for r in runs]
-    store._draw_plots(whole, spec, ok, ["peak_a_m", "peak_b_nm"], blit=False)
+    store.draw_plots(whole, spec, ok, ["peak_a_m", "peak_b_nm"], blit=False)
     for p in one:
         a = matplotlib.image.imread(p)
         b = matplotlib.image.imread(whole / p.name)
@@ -541,7 +543,7 @@ def test_plots_blitted_drawn_whole_and_forked_agree(tmp_path):
 
 
 def test_a_resume_draws_the_plots_an_interrupt_left_out(tmp_path):
-    from humads_pin.sweep import store
+    from humads_pin.store import sweep as store
 
     spec, runs = _plan(_spec(tmp_path, _FOUR_RUNS))
     records = _fake_records(

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from humads_pin.scenario.scenario import load_scenario
 from humads_pin.sim.result import RunResult
 
 #: Joints of the paper's workload indicators, and the key prefix used for them.
@@ -169,7 +170,5 @@ def uses_paper_scenario(runs) -> bool:
     """True if every run used the paper's scenario: equal to the bundled default (the ESTIMATE
     stand-in for the paper's run, docs/literature.md) and no reference CSV. Only then are the
     paper's Table III and peak values shown beside ours."""
-    from humads_pin.scenario.scenario import load_scenario
-
     default = load_scenario()
     return bool(runs) and all(not r.scenario.reference_csv and r.scenario == default for r in runs)

@@ -6,8 +6,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from scipy.stats import spearmanr
-
 from humads_pin.analysis.metrics import (
     NOT_PAPER_SCENARIO,
     PAPER_PEAK_LATERAL_ERROR_M,
@@ -41,6 +39,8 @@ def table3_spearman(runs: Sequence[RunResult]) -> dict[str, float] | None:
     Returns:
         Metric key -> rho (dimensionless), for every row of ``TABLE3_ROWS``, or None.
     """
+    from scipy.stats import spearmanr  # ~1.3 s to import: only here
+
     by = {(r.condition, r.mode): r for r in runs}
     cols = [(c, m) for c in STUDY_CONDITIONS for m in MODES]
     if not all(c in by for c in cols) or not uses_paper_scenario(runs):

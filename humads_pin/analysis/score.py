@@ -22,6 +22,7 @@ from humads_pin.blocks.iso3888 import (
     lane_crossing_m,
     score_double_lane_change,
 )
+from humads_pin.blocks.road import DEFAULT_LANE_WIDTH_M
 from humads_pin.sim.result import RunResult
 
 
@@ -71,8 +72,6 @@ def score_overtake(run: RunResult) -> dict[str, dict[str, Any]]:
     """The paper's overtaking: peak lateral error against the room the body has in its lane,
     (lane width - vehicle width) / 2 (ESTIMATE criterion: the body never leaves the lane it
     is meant to be in; lane 3.5 m, vehicle/road.py)."""
-    from humads_pin.blocks.road import DEFAULT_LANE_WIDTH_M
-
     err = run.metrics["peak_lateral_error_m"]
     limit = 0.5 * (DEFAULT_LANE_WIDTH_M - run.scenario.vehicle.width_m)
     return {
@@ -212,13 +211,14 @@ def score_run(run: RunResult) -> dict[str, Any]:
     return {"kind": kind, "passed": bool(all(judged)), "criteria": criteria}
 
 
-def score_metrics(run: RunResult) -> dict[str, float | bool]:
-    """The score flattened into metric keys for sweep tables: ``score_passed`` and
-    ``score_<criterion>`` (the criterion names carry their units, e.g. ``_m``; counts are
-    plain). Only for road scenarios, so overtaking sweeps keep their columns."""
+def score_metrics(run: RunResult, score: dict[str, Any] | None = None) -> dict[str, float | bool]:
+    """The score (``score``, or :func:`score_run`'s) flattened into metric keys for sweep
+    tables: ``score_passed`` and ``score_<criterion>`` (the criterion names carry their units,
+    e.g. ``_m``; counts are plain). Only for road scenarios, so overtaking sweeps keep their
+    columns."""
     if not run.scenario.road.kind:
         return {}
-    sc = score_run(run)
+    sc = score if score is not None else score_run(run)
     out: dict[str, float | bool] = {"score_passed": bool(sc["passed"])}
     out.update({f"score_{k}": float(c["value"]) for k, c in sc["criteria"].items()})
     return out

@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from humads_pin.core.errors import InputError
+from humads_pin.core.files import atomic_path
+from humads_pin.core.resources import data_dir
 
 #: Names of the driver's actuated joints in humads-pin's order (right arm first); the
 #: Pinocchio model is indexed by name, so its own joint order does not matter.
@@ -592,16 +594,12 @@ URDF_FILES = {"driver_wheel.urdf": DEFAULT_BODY, "arms_validation.urdf": VALIDAT
 
 def urdf_dir() -> Path:
     """Directory of the bundled URDFs (packaged copy first, then the source tree's ``urdf/``)."""
-    from humads_pin.core.resources import data_dir
-
     return data_dir("urdf")
 
 
 def write_urdfs(directory: Path) -> list[Path]:
     """Write every bundled URDF into ``directory`` atomically (``humads urdf --out DIR``; in a
     checkout, ``--out urdf`` regenerates the committed files)."""
-    from humads_pin.core.files import atomic_path
-
     d = Path(directory)
     written = []
     for fname, body in URDF_FILES.items():

@@ -6,21 +6,26 @@ The reference engine (:class:`~humads_pin.blocks.plant.ArmWheelPlant`,
 Python into C at 0.3-2 us each (docs/performance.md). :class:`CompiledCore` does the same step
 with exactly two Pinocchio calls from Python, ``crba`` (WORLD convention: it also fills the joint
 placements ``data.oMi`` and the world Jacobians ``data.J``) and ``nonLinearEffects``, and one
-numba function for everything else:
+numba function for everything else. That function is a sequence of the physics kernels of
+:mod:`humads_pin.kernels`, the same functions the reference engine calls (numba inlines them):
 
-- the four grip-frame placements (parent joint placement times the frame's placement) and their
-  world-aligned point Jacobians from ``data.J`` (column j is a spatial motion at the world origin;
-  the velocity of a point p is lin + ang x p; columns outside the frame's support are zero);
+- :func:`~humads_pin.kernels.grip.grip_kinematics`: the four grip-frame placements and their
+  world-aligned point Jacobians from ``data.J`` (the reference takes Pinocchio's frame
+  Jacobians instead: an independent check of these kinematics);
 - the grip spring-damper forces, the hands' torque on the wheel T_hm and the column torque;
-- the planner: the reach saturation of :meth:`PostureTable.plan` (with its fast path) and the
-  spline of :meth:`PostureTable.desired`;
-- the controller, eq. 5 and the force term as :meth:`MotionController.torque`, and eq. 3 as
-  tau = M_aa a + b_a (the RNEA of the reference, M symmetric from CRBA's upper triangle);
+- the planner: the reach saturation of :meth:`PostureTable.plan` and the spline of
+  :meth:`PostureTable.desired`;
+- the controller, eq. 5 and its force term as :meth:`MotionController.torque`, and eq. 3 as
+  tau = M_aa a + b_a;
 - the grip step of :meth:`ArmWheelPlant.advance` for every scheme of ``GRIP_SCHEMES``: the step
-  matrix M + w J_rel^T J_rel factored by a 9 x 9 Cholesky, the semi-implicit Euler update, the
-  step's grip force, T_hm over the step and the column sensor;
+  matrix M + w J_rel^T J_rel, its Cholesky solve, the semi-implicit Euler update, the step's
+  grip force, T_hm over the step and the column sensor;
 - the divergence check every 64 steps (the error itself is raised from Python with the plant's
   text, as are the out-of-table and singular-matrix errors).
+
+Its parameters and work arrays are two flat vectors laid out by name (:data:`PAR`,
+:data:`WORK`, :class:`~humads_pin.kernels.layout.Layout`), filled from the plant's, table's and
+gains' public attributes.
 
 ``data.M``, ``data.nle``, ``data.J`` and the joint placements are read through NumPy views of
 Pinocchio's own memory, set up once and checked at set-up to stay live (same memory after the
@@ -33,7 +38,6 @@ Numba compiles the function on first use (``cache=True``: once per machine and n
 from __future__ import annotations
 
 import ctypes
-import math
 import sys
 import time
 from typing import Any
@@ -42,43 +46,115 @@ import numpy as np
 import pinocchio as pin
 from numba import njit, typeof
 
+from humads_pin.blocks.body import ARM_JOINTS
 from humads_pin.blocks.controller import DriverGains
 from humads_pin.blocks.planner import PostureTable
 from humads_pin.blocks.plant import MAX_JOINT_SPEED_RADPS, ArmWheelPlant
 from humads_pin.core.errors import InputError, SimulationError
+from humads_pin.kernels import source_digest
+from humads_pin.kernels.column import column_torque
+from humads_pin.kernels.controller import force_term, inverse_dynamics_arm, motion_acceleration
+from humads_pin.kernels.grip import (
+    grip_force,
+    grip_kinematics,
+    hand_torque_on_wheel,
+    sensor_torque,
+    step_grip_force,
+)
+from humads_pin.kernels.integrator import (
+    cholesky_solve,
+    semi_implicit_update,
+    state_within_bounds,
+    step_system,
+)
+from humads_pin.kernels.layout import Layout
+from humads_pin.kernels.planner import plan_reach, spline_interval, spline_rates
 
-# -- layout of the parameter vector P -------------------------------------------------------------
-_K, _C, _WG, _IMPC, _IMPK, _DT, _KCOL, _CCOL, _JW = range(9)
-_KP, _KD, _KF, _KGS, _RIM = range(9, 14)
-_EA, _EL, _RA, _RL = range(14, 18)
-_X0, _H, _NINT = range(18, 21)
-_VMAX = 21
-#: 1.0 when the cabin inertial loads f_cab are added to the step (plant.cabin_loads).
-_CAB = 38
-#: Per grip frame f = 0..3 (right hand, left hand, right rim point, left rim point): parent joint
-#: id at _FJ + f, frame offset in the parent joint frame at _FP + 3 f, support mask (1.0 where the
-#: joint's velocity moves the frame) at _FS + nv f.
-_FJ = 22
-_FP = 26
-_FS = 39
+#: Joints of the driver model: the arm joints, then the wheel (ArmWheelPlant checks the model).
+NV = len(ARM_JOINTS) + 1
+NA = NV - 1
 
-# -- layout of the work vector W (outputs first, then scratch) ------------------------------------
-#: Scalar outputs: T_hm at the start of the step, column torque, planned angle, its two time
-#: derivatives, T_hm over the step, the column sensor [N m, rad, rad/s, rad/s^2].
-_O_THM, _O_COL, _O_DR, _O_DRD, _O_DRDD, _O_THS, _O_SENS = range(7)
-_O_TAU = 8  # 8 + n_arm values follow: tau, then q_d, then the 6 hand-force values.
+#: The parameter vector: grip, step and column; gains; planner saturations and spline grid;
+#: divergence bound; cabin loads on (1.0) or off; then per grip frame f = 0..3 (right hand,
+#: left hand, right rim point, left rim point) its parent joint id, its offset in the parent
+#: joint frame (3 each) and its support mask (1.0 where joint j's velocity moves it, NV each).
+PAR = Layout(
+    (
+        ("grip_k", 1),
+        ("grip_c", 1),
+        ("grip_weight", 1),
+        ("damping_step", 1),
+        ("stiffness_step", 1),
+        ("dt", 1),
+        ("column_k", 1),
+        ("column_c", 1),
+        ("wheel_inertia", 1),
+        ("kp", 1),
+        ("kd", 1),
+        ("kf", 1),
+        ("kgs", 1),
+        ("rim_radius", 1),
+        ("error_start", 1),
+        ("error_limit", 1),
+        ("reach_start", 1),
+        ("reach_limit", 1),
+        ("spline_x0", 1),
+        ("spline_h", 1),
+        ("spline_n", 1),
+        ("max_speed", 1),
+        ("cabin", 1),
+        ("frame_joint", 4),
+        ("frame_offset", 12),
+        ("frame_support", 4 * NV),
+    )
+)
+
+#: The work vector: the outputs of a step first (the ``outputs`` row, layout OUT_*), then
+#: scratch. Scalars: T_hm at the start of the step, column torque, planned angle and its two
+#: time derivatives, T_hm over the step, the column sensor [N m, N m, rad, rad/s, rad/s^2,
+#: N m, N m]; one spare slot keeps the row layout of earlier versions (tau at 8).
+WORK = Layout(
+    (
+        ("hand_torque", 1),
+        ("column_torque", 1),
+        ("planned", 1),
+        ("planned_rate", 1),
+        ("planned_accel", 1),
+        ("hand_torque_step", 1),
+        ("sensor", 1),
+        ("spare", 1),
+        ("tau", NA),
+        ("q_d", NA),
+        ("hand_force", 6),
+        # scratch
+        ("jh", 6 * NV),
+        ("jr", 6 * NV),
+        ("jrel", 6 * NV),
+        ("a_mat", NV * NV),
+        ("rhs", NV),
+        ("dv", NV),
+        ("v_d", NA),
+        ("a_d", NA),
+        ("acc", NA),
+        ("tmp6", 6),
+        ("dp", 6),
+        ("f_step", 6),
+    )
+)
+_P = PAR.offsets
+_W = WORK.offsets
 
 #: Layout of a core's ``outputs`` row (the engine contract the closed loop logs in one copy):
 #: scalars at these indices, then tau (n_arm), q_d (n_arm) and the hand forces (6) from
 #: OUT_TAU on. Values of the start of the step, except the sensor (of the step itself).
 OUT_HAND_TORQUE, OUT_COLUMN_TORQUE, OUT_PLANNED, OUT_SENSOR, OUT_TAU = (
-    _O_THM, _O_COL, _O_DR, _O_SENS, _O_TAU,
+    WORK.hand_torque, WORK.column_torque, WORK.planned, WORK.sensor, WORK.tau,
 )  # fmt: skip
 
 
 def output_size(n_arm: int) -> int:
     """Length of a core's ``outputs`` row for ``n_arm`` arm joints."""
-    return _O_TAU + 2 * n_arm + 6
+    return WORK.tau + 2 * n_arm + 6
 
 
 #: Return codes of the compiled step (positive values are LAPACK-style Cholesky failures).
@@ -87,285 +163,136 @@ _RC_TABLE = -1
 _RC_DIVERGED = -2
 
 
-@njit(cache=True)
-def _soft_saturate(
-    x: float, x_dot: float, x_ddot: float, a: float, limit: float
-) -> tuple[float, float, float]:
-    """numba twin of :func:`humads_pin.blocks.planner.soft_saturate`."""
-    if -a <= x <= a:
-        return x, x_dot, x_ddot
-    w = limit - a
-    sgn = 1.0 if x > 0.0 else -1.0
-    th = math.tanh((abs(x) - a) / w)
-    sech2 = 1.0 - th * th
-    d2 = -2.0 * sech2 * th / w * sgn
-    return sgn * (a + w * th), sech2 * x_dot, d2 * x_dot * x_dot + sech2 * x_ddot
+#: numba's target option turning reference counting off (see _make_core_step).
+_NO_NRT: dict[str, Any] = {"_nrt": False}
 
 
-@njit(cache=True)
-def _core_step(  # noqa: C901 - one physics step, deliberately in one piece
-    m_up: np.ndarray,
-    nle: np.ndarray,
-    jac: np.ndarray,
-    omi: np.ndarray,
-    q: np.ndarray,
-    v: np.ndarray,
-    par: np.ndarray,
-    coef: np.ndarray,
-    w: np.ndarray,
-    d_raw: float,
-    d_raw_dot: float,
-    d_raw_ddot: float,
-    wheel_torque: float,
-    step_no: int,
-    f_cab: np.ndarray,
-) -> int:
-    """One step from (q, v); updates q, v in place and fills W. Returns a ``_RC_*`` code."""
-    nv = q.shape[0]
-    na = nv - 1
-    wi = na
-    k, c, dt = par[_K], par[_C], par[_DT]
-    # Scratch blocks of W after the outputs.
-    o = _O_TAU
-    tau = w[o : o + na]
-    q_d = w[o + na : o + 2 * na]
-    force = w[o + 2 * na : o + 2 * na + 6]
-    s = o + 2 * na + 6
-    jh = w[s : s + 6 * nv].reshape((6, nv))
-    s += 6 * nv
-    jr = w[s : s + 6 * nv].reshape((6, nv))
-    s += 6 * nv
-    jrel = w[s : s + 6 * nv].reshape((6, nv))
-    s += 6 * nv
-    a_mat = w[s : s + nv * nv].reshape((nv, nv))
-    s += nv * nv
-    rhs = w[s : s + nv]
-    s += nv
-    dv = w[s : s + nv]
-    s += nv
-    v_d = w[s : s + na]
-    s += na
-    a_d = w[s : s + na]
-    s += na
-    acc = w[s : s + na]
-    s += na
-    tmp6 = w[s : s + 6]
-    dp = w[s + 6 : s + 12]
+def _make_core_step(kernels_digest: str) -> Any:
+    """The fused step, its numba cache keyed also by the kernels' source (``kernels_digest``):
+    numba would otherwise reuse a cached core compiled against older kernels."""
 
-    # ---- grip kinematics: frame positions and world-aligned point Jacobians ----------------
-    for f in range(4):
-        jid = int(par[_FJ + f])
-        r0 = _FP + 3 * f
-        px, py, pz = par[r0], par[r0 + 1], par[r0 + 2]
-        # omi row: rotation column-major (9), then translation (3).
-        x = omi[jid, 0] * px + omi[jid, 3] * py + omi[jid, 6] * pz + omi[jid, 9]
-        y = omi[jid, 1] * px + omi[jid, 4] * py + omi[jid, 7] * pz + omi[jid, 10]
-        z = omi[jid, 2] * px + omi[jid, 5] * py + omi[jid, 8] * pz + omi[jid, 11]
-        out = jh if f < 2 else jr
-        row = 3 * (f % 2)
-        if f < 2:
-            dp[row], dp[row + 1], dp[row + 2] = x, y, z
-        else:
-            dp[row] -= x
-            dp[row + 1] -= y
-            dp[row + 2] -= z
-        for j in range(nv):
-            if par[_FS + nv * f + j] > 0.5:
-                lx, ly, lz = jac[0, j], jac[1, j], jac[2, j]
-                ax, ay, az = jac[3, j], jac[4, j], jac[5, j]
-                out[row, j] = lx + (ay * z - az * y)
-                out[row + 1, j] = ly + (az * x - ax * z)
-                out[row + 2, j] = lz + (ax * y - ay * x)
-            else:
-                out[row, j] = 0.0
-                out[row + 1, j] = 0.0
-                out[row + 2, j] = 0.0
-    for i in range(6):
-        for j in range(nv):
-            jrel[i, j] = jh[i, j] - jr[i, j]
-    # force = -k dp - c J_rel v (the rim on the hands)
-    for i in range(6):
-        t = 0.0
-        for j in range(nv):
-            t += jrel[i, j] * v[j]
-        force[i] = dp[i] * -k - t * c
-    thm = 0.0
-    for i in range(6):
-        thm += jr[i, wi] * force[i]
-    thm = -thm
-    col = -(par[_KCOL] * q[wi] + par[_CCOL] * v[wi])
-    w[_O_THM] = thm
-    w[_O_COL] = col
+    # _nrt=False: no reference counting. The core allocates nothing and every array it sees
+    # is held by the caller for the call, so the counts would only cost: with the kernels
+    # inlined, numba emits ~170 atomic incref/decref calls per step (measured ~10 % of the
+    # compiled function's time).
+    @njit(cache=True, **_NO_NRT)
+    def _core_step(
+        m_up: np.ndarray,
+        nle: np.ndarray,
+        jac: np.ndarray,
+        omi: np.ndarray,
+        q: np.ndarray,
+        v: np.ndarray,
+        par: np.ndarray,
+        coef: np.ndarray,
+        w: np.ndarray,
+        d_raw: float,
+        d_raw_dot: float,
+        d_raw_ddot: float,
+        wheel_torque: float,
+        step_no: int,
+        f_cab: np.ndarray,
+    ) -> int:
+        """One step from (q, v); updates q, v in place and fills W. Returns a ``_RC_*`` code."""
+        _ = kernels_digest  # part of the cache key only
+        wi = NV - 1
+        tau = w[_W.tau : _W.tau + NA]
+        q_d = w[_W.q_d : _W.q_d + NA]
+        force = w[_W.hand_force : _W.hand_force + 6]
+        jh = w[_W.jh : _W.jh + 6 * NV].reshape((6, NV))
+        jr = w[_W.jr : _W.jr + 6 * NV].reshape((6, NV))
+        jrel = w[_W.jrel : _W.jrel + 6 * NV].reshape((6, NV))
+        a_mat = w[_W.a_mat : _W.a_mat + NV * NV].reshape((NV, NV))
+        rhs = w[_W.rhs : _W.rhs + NV]
+        dv = w[_W.dv : _W.dv + NV]
+        v_d = w[_W.v_d : _W.v_d + NA]
+        a_d = w[_W.a_d : _W.a_d + NA]
+        acc = w[_W.acc : _W.acc + NA]
+        tmp6 = w[_W.tmp6 : _W.tmp6 + 6]
+        dp = w[_W.dp : _W.dp + 6]
+        f_step = w[_W.f_step : _W.f_step + 6]
+        frame_joint = par[_P.frame_joint : _P.frame_joint + 4]
+        frame_offset = par[_P.frame_offset : _P.frame_offset + 12].reshape((4, 3))
+        frame_support = par[_P.frame_support : _P.frame_support + 4 * NV].reshape((4, NV))
 
-    # ---- planner: reach saturation (PostureTable.plan) and spline (PostureTable.desired) ----
-    delta, delta_dot = q[wi], v[wi]
-    e = d_raw - delta
-    ea, ra = par[_EA], par[_RA]
-    if -ea <= e <= ea and -ra <= d_raw <= ra:
-        d_r, d_r_dot, d_r_ddot = d_raw, d_raw_dot, d_raw_ddot
-    else:
-        e, e_dot, e_ddot = _soft_saturate(e, d_raw_dot - delta_dot, d_raw_ddot, ea, par[_EL])
-        d_r, d_r_dot, d_r_ddot = _soft_saturate(delta + e, delta_dot + e_dot, e_ddot, ra, par[_RL])
-    w[_O_DR], w[_O_DRD], w[_O_DRDD] = d_r, d_r_dot, d_r_ddot
-    x0, h, nint = par[_X0], par[_H], int(par[_NINT])
-    u = (d_r - x0) / h
-    if not (0.0 <= u <= nint):
-        return _RC_TABLE
-    ii = min(int(u), nint - 1)
-    xx = d_r - (x0 + ii * h)
-    x2 = xx * xx
-    wv, av = d_r_dot, d_r_ddot
-    d10, d11 = 3.0 * x2, 2.0 * xx
-    b00, b01, b02 = x2 * xx, x2, xx
-    b10, b11, b12 = d10 * wv, d11 * wv, wv
-    b20, b21, b22 = 6.0 * xx * wv * wv + d10 * av, 2.0 * wv * wv + d11 * av, av
-    cf = coef[ii]
-    for j in range(na):
-        c0, c1, c2, c3 = cf[0, j], cf[1, j], cf[2, j], cf[3, j]
-        q_d[j] = b00 * c0 + b01 * c1 + b02 * c2 + c3
-        v_d[j] = b10 * c0 + b11 * c1 + b12 * c2
-        a_d[j] = b20 * c0 + b21 * c1 + b22 * c2
+        # Grip kinematics, forces, T_hm and the column torque at the start of the step.
+        grip_kinematics(omi, jac, frame_joint, frame_offset, frame_support, dp, jh, jr)
+        grip_force(dp, jh, jr, v, par[_P.grip_k], par[_P.grip_c], jrel, force)
+        w[_W.hand_torque] = hand_torque_on_wheel(jr, force, wi)
+        col = column_torque(par[_P.column_k], par[_P.column_c], q[wi], v[wi])
+        w[_W.column_torque] = col
 
-    # ---- controller: eq. 5, force term, eq. 3 as M_aa a + b_a ------------------------------
-    kp, kd, kf = par[_KP], par[_KD], par[_KF]
-    for j in range(na):
-        acc[j] = (v[j] - v_d[j]) * -kd + a_d[j] - kp * (q[j] - q_d[j])
-    if kf != 0.0:
-        err = par[_KGS] * (q[wi] - d_r)
-        sc = -err / par[_RIM]
-        for i in range(6):
-            tmp6[i] = jr[i, wi] * sc + force[i]
-            if kf != 1.0:
-                tmp6[i] *= kf
-        for j in range(na):
-            t = 0.0
-            for i in range(6):
-                t += tmp6[i] * jh[i, j]
-            acc[j] += t
-    for i in range(na):
-        t = 0.0
-        for j in range(na):
-            t += (m_up[i, j] if i <= j else m_up[j, i]) * acc[j]
-        tau[i] = t + nle[i]
+        # Planner: reach saturation (PostureTable.plan) and spline (PostureTable.desired).
+        d_r, d_r_dot, d_r_ddot = plan_reach(
+            d_raw, d_raw_dot, d_raw_ddot, q[wi], v[wi],
+            par[_P.error_start], par[_P.error_limit], par[_P.reach_start], par[_P.reach_limit],
+        )  # fmt: skip
+        w[_W.planned], w[_W.planned_rate], w[_W.planned_accel] = d_r, d_r_dot, d_r_ddot
+        ii, xx = spline_interval(d_r, par[_P.spline_x0], par[_P.spline_h], int(par[_P.spline_n]))
+        if ii < 0:
+            return _RC_TABLE
+        spline_rates(coef, ii, xx, d_r_dot, d_r_ddot, q_d, v_d, a_d)
 
-    # ---- plant step (ArmWheelPlant.advance / _solve_step) ---------------------------------
-    for i in range(nv):
-        t = 0.0
-        for r in range(6):
-            t += force[r] * jrel[r, i]
-        rhs[i] = t - nle[i]
-    for i in range(na):
-        rhs[i] += tau[i]
-    rhs[wi] += wheel_torque + col
-    if par[_CAB] > 0.5:  # cabin inertial loads (plant/cabin.py), as ArmWheelPlant._solve_step
-        for i in range(nv):
-            rhs[i] += f_cab[i]
-    wg = par[_WG]
-    impk = par[_IMPK] > 0.5
-    for i in range(nv):
-        for j in range(i, nv):
-            g = 0.0
-            if wg > 0.0:
-                for r in range(6):
-                    g += jrel[r, i] * jrel[r, j]
-            a_mat[i, j] = g  # J^T J (upper), scaled below
-    if wg > 0.0 and impk:
-        kdt = dt * k
-        for i in range(nv):
-            t = 0.0
-            for j in range(nv):
-                t += (a_mat[i, j] if i <= j else a_mat[j, i]) * v[j]
-            rhs[i] -= kdt * t
-    for i in range(nv):
-        for j in range(i, nv):
-            a_mat[i, j] = a_mat[i, j] * wg + m_up[i, j]
-    for i in range(nv):
-        rhs[i] *= dt
-    # Cholesky A = L L^T in the lower triangle (the upper one holds A).
-    for j in range(nv):
-        t = a_mat[j, j]
-        for r in range(j):
-            t -= a_mat[j, r] * a_mat[j, r]
-        if not (t > 0.0):
-            return j + 1
-        ljj = math.sqrt(t)
-        a_mat[j, j] = ljj
-        for i in range(j + 1, nv):
-            t = a_mat[j, i]
-            for r in range(j):
-                t -= a_mat[i, r] * a_mat[j, r]
-            a_mat[i, j] = t / ljj
-    for i in range(nv):  # L y = rhs
-        t = rhs[i]
-        for r in range(i):
-            t -= a_mat[i, r] * dv[r]
-        dv[i] = t / a_mat[i, i]
-    for i in range(nv - 1, -1, -1):  # L^T dv = y
-        t = dv[i]
-        for r in range(i + 1, nv):
-            t -= a_mat[r, i] * dv[r]
-        dv[i] = t / a_mat[i, i]
-    for i in range(nv):
-        v[i] += dv[i]
-        q[i] += dt * v[i]
-    # The grip force this step applied, T_hm over the step and the column sensor.
-    cstep = -c if par[_IMPC] > 0.5 else 0.0
-    ths = 0.0
-    for r in range(6):
-        t = 0.0
-        for j in range(nv):
-            t += jrel[r, j] * dv[j]
-        fr = t * cstep + force[r]
-        if impk:
-            t = 0.0
-            for j in range(nv):
-                t += jrel[r, j] * v[j]
-            fr -= (dt * k) * t
-        ths += jr[r, wi] * fr
-    ths = -ths
-    w[_O_THS] = ths
-    # Plus the cabin's inertial torque on the wheel when the loads are on (plant.advance).
-    w[_O_SENS] = ths - par[_JW] * dv[wi] / dt + par[_CAB] * f_cab[wi]
-    if step_no % 64 == 0:
-        vmax = par[_VMAX]
-        for i in range(nv):
-            if not (math.isfinite(q[i]) and abs(v[i]) < vmax):
-                return _RC_DIVERGED
-    return _RC_OK
+        # Controller: eq. 5 with its force term, eq. 3 as M_aa a + b_a.
+        motion_acceleration(q, v, q_d, v_d, a_d, par[_P.kp], par[_P.kd], acc)
+        kf = par[_P.kf]
+        if kf != 0.0:
+            force_term(
+                acc, kf, par[_P.kgs], q[wi], d_r, par[_P.rim_radius], jr[:, wi], force, jh, tmp6
+            )
+        inverse_dynamics_arm(m_up, nle, acc, tau)
+
+        # Plant step (ArmWheelPlant.advance).
+        dt = par[_P.dt]
+        stiffness_step = par[_P.stiffness_step]
+        step_system(
+            m_up, nle, jrel, force, tau, wheel_torque + col, f_cab, par[_P.cabin] > 0.5, v, dt,
+            par[_P.grip_weight], stiffness_step, a_mat, rhs,
+        )  # fmt: skip
+        info = cholesky_solve(a_mat, rhs, dv)
+        if info != 0:
+            return info
+        semi_implicit_update(q, v, dv, dt)
+        # The grip force this step applied, T_hm over the step and the column sensor.
+        step_grip_force(jrel, dv, v, force, par[_P.damping_step], stiffness_step, f_step)
+        ths = hand_torque_on_wheel(jr, f_step, wi)
+        w[_W.hand_torque_step] = ths
+        w[_W.sensor] = sensor_torque(
+            ths, par[_P.wheel_inertia], dv[wi], dt, par[_P.cabin] * f_cab[wi]
+        )
+        if step_no % 64 == 0 and not state_within_bounds(q, v, par[_P.max_speed]):
+            return _RC_DIVERGED
+        return _RC_OK
+
+    return _core_step
 
 
-def _work_size(nv: int) -> int:
-    na = nv - 1
-    return _O_TAU + 2 * na + 6 + 18 * nv + nv * nv + 2 * nv + 3 * na + 12
+_core_step = _make_core_step(source_digest())
 
 
-def _par_size(nv: int) -> int:
-    return _FS + 4 * nv
-
-
-def _dummy_args(nv: int = 9, njoints: int = 10, n_int: int = 200) -> tuple[Any, ...]:
+def _dummy_args(njoints: int = NV + 1, n_int: int = 200) -> tuple[Any, ...]:
     """Arguments with the types (dtype, rank, layout) the core passes, for compiling."""
-    par = np.zeros(_par_size(nv))
-    par[_H], par[_NINT], par[_X0] = 1.0, float(n_int), -1.0
-    par[_DT], par[_WG], par[_RIM] = 1e-3, 1.0, 1.0
-    m_up = np.asfortranarray(np.eye(nv))
-    jac = np.asfortranarray(np.zeros((6, nv)))
+    par = np.zeros(PAR.size)
+    par[PAR.spline_h], par[PAR.spline_n], par[PAR.spline_x0] = 1.0, float(n_int), -1.0
+    par[PAR.dt], par[PAR.grip_weight], par[PAR.rim_radius] = 1e-3, 1.0, 1.0
+    m_up = np.asfortranarray(np.eye(NV))
+    jac = np.asfortranarray(np.zeros((6, NV)))
     return (
         m_up,
-        np.zeros(nv),
+        np.zeros(NV),
         jac,
         np.zeros((njoints, 12)),
-        np.zeros(nv),
-        np.zeros(nv),
+        np.zeros(NV),
+        np.zeros(NV),
         par,
-        np.zeros((n_int, 4, nv - 1)),
-        np.zeros(_work_size(nv)),
+        np.zeros((n_int, 4, NA)),
+        np.zeros(WORK.size),
         0.0,
         0.0,
         0.0,
         0.0,
         1,
-        np.zeros(nv),
+        np.zeros(NV),
     )
 
 
@@ -457,42 +384,49 @@ class CompiledCore:
         nv, na = plant.nv, plant.n_arm
         if table.n_arm != na:
             raise InputError("posture table and plant have different arm joints")
+        if nv != NV:
+            raise InputError(f"the compiled engine is built for {NV} joints, the model has {nv}")
         self._nv = nv
-        par = np.zeros(_par_size(nv))
+        par = np.zeros(PAR.size)
         g = plant.grip
-        par[_K], par[_C] = g.stiffness_n_per_m, g.damping_ns_per_m
-        par[_WG] = plant._w_grip
-        par[_IMPC], par[_IMPK] = float(plant._implicit_c), float(plant._implicit_k)
-        par[_DT] = plant.dt_s
-        par[_KCOL], par[_CCOL] = plant.column.stiffness_nm_per_rad, plant.column.damping_nms_per_rad
-        par[_JW] = plant.wheel_inertia_kgm2
-        par[_KP], par[_KD], par[_KF] = gains.kp_per_s2, gains.kd_per_s, gains.kf
-        par[_KGS], par[_RIM] = gains.kgs_n_per_rad, plant.rim_radius_m
-        par[_EA], par[_EL] = table.error_reach
-        par[_RA], par[_RL] = table.reach
-        par[_X0], par[_H], par[_NINT] = table._x0, table._h, float(table._nint)
-        par[_VMAX] = MAX_JOINT_SPEED_RADPS
-        par[_CAB] = float(plant.cabin_loads)
+        par[PAR.grip_k], par[PAR.grip_c] = g.stiffness_n_per_m, g.damping_ns_per_m
+        par[PAR.grip_weight] = plant.grip_weight
+        par[PAR.damping_step] = plant.damping_step
+        par[PAR.stiffness_step] = plant.stiffness_step
+        par[PAR.dt] = plant.dt_s
+        par[PAR.column_k] = plant.column.stiffness_nm_per_rad
+        par[PAR.column_c] = plant.column.damping_nms_per_rad
+        par[PAR.wheel_inertia] = plant.wheel_inertia_kgm2
+        par[PAR.kp], par[PAR.kd], par[PAR.kf] = gains.kp_per_s2, gains.kd_per_s, gains.kf
+        par[PAR.kgs], par[PAR.rim_radius] = gains.kgs_n_per_rad, plant.rim_radius_m
+        par[PAR.error_start], par[PAR.error_limit] = table.error_reach
+        par[PAR.reach_start], par[PAR.reach_limit] = table.reach
+        x0, h, n_int = table.spline_grid
+        par[PAR.spline_x0], par[PAR.spline_h], par[PAR.spline_n] = x0, h, float(n_int)
+        par[PAR.max_speed] = MAX_JOINT_SPEED_RADPS
+        par[PAR.cabin] = float(plant.cabin_loads)
+        joint, offset = par[PAR.span("frame_joint")], par[PAR.span("frame_offset")].reshape(4, 3)
+        support = par[PAR.span("frame_support")].reshape(4, nv)
         for f, fid in enumerate((*plant.hand_fids, *plant.rim_fids)):
             frame = model.frames[fid]
             jid = frame.parentJoint
-            par[_FJ + f] = jid
-            par[_FP + 3 * f : _FP + 3 * f + 3] = frame.placement.translation
+            joint[f] = jid
+            offset[f] = frame.placement.translation
             for sj in model.supports[jid]:
                 if sj > 0:
                     iv = model.idx_vs[sj]
-                    par[_FS + nv * f + iv : _FS + nv * f + iv + model.nvs[sj]] = 1.0
+                    support[f, iv : iv + model.nvs[sj]] = 1.0
         self._par = par
-        self._coef = np.ascontiguousarray(table._coef, dtype=np.float64)
-        self._w = np.zeros(_work_size(nv))
-        o = _O_TAU
-        self.tau = self._w[o : o + na]
-        self.q_d = self._w[o + na : o + 2 * na]
-        self.hand_force = self._w[o + 2 * na : o + 2 * na + 6]
+        self._advance_clock = plant.advance_clock  # bound once: called every step
+        self._coef = np.array(table.spline_coefficients, dtype=np.float64, order="C")
+        self._w = np.zeros(WORK.size)
+        self.tau = self._w[WORK.span("tau")]
+        self.q_d = self._w[WORK.span("q_d")]
+        self.hand_force = self._w[WORK.span("hand_force")]
         #: The scalar outputs as one live array, for cheap logging (the properties below read
         #: it): T_hm at the start of the step, column torque, planned angle, its rate and
         #: acceleration, T_hm over the step, sensor [N m, N m, rad, rad/s, rad/s^2, N m, N m].
-        self.scalars = self._w[: _O_TAU - 1]
+        self.scalars = self._w[: WORK.spare]
         #: Every output of the step as one live row, layout OUT_* (the closed loop copies it).
         self.outputs = self._w[: output_size(na)]
         views = _live_views(data, model.njoints)
@@ -504,7 +438,6 @@ class CompiledCore:
             self._nle = np.zeros(nv)
             self._jac = np.asfortranarray(np.zeros((6, nv)))
             self._omi = np.zeros((model.njoints, 12))
-        self._dt = plant.dt_s
 
     def _views_are_live(self, views: tuple[np.ndarray, ...]) -> bool:
         """The views show what the two Pinocchio calls compute, call after call."""
@@ -571,7 +504,7 @@ class CompiledCore:
         pin.nonLinearEffects(model, data, q, v)
         if not self.live:
             self._copy_terms()
-        steps = p._steps + 1
+        steps = p.step_count + 1
         rc = _core_step(
             self._m,
             self._nle,
@@ -590,19 +523,17 @@ class CompiledCore:
             p.cabin_gen_force,
         )
         if rc == _RC_OK:
-            p.t_s += self._dt
-            p._steps = steps
+            self._advance_clock()
             return
-        self._fail(rc, steps)
+        self._fail(rc)
 
-    def _fail(self, rc: int, steps: int) -> None:
+    def _fail(self, rc: int) -> None:
         p = self.plant
         if rc == _RC_TABLE:
-            self.table._interval(self.planned_rad)  # raises the planner's own error
+            self.table.evaluate(self.planned_rad)  # raises the planner's own error
             raise SimulationError(f"planned angle {self.planned_rad!r} rad outside the table")
         if rc == _RC_DIVERGED:
-            p.t_s += self._dt
-            p._steps = steps
+            p.advance_clock()
             p.check_finite()  # raises the plant's own error
             raise SimulationError(f"arm-wheel dynamics diverged at t={p.t_s:.4f} s")
         raise SimulationError(f"singular step matrix at t={p.t_s:.4f} s (LAPACK {rc})")
@@ -610,29 +541,29 @@ class CompiledCore:
     @property
     def hand_torque_nm(self) -> float:
         """Torque of the hands on the wheel at the start of the step, T_hm [N m]."""
-        return float(self._w[_O_THM])
+        return float(self._w[WORK.hand_torque])
 
     @property
     def column_torque_nm(self) -> float:
         """Column self-aligning torque at the start of the step, eq. 7 [N m]."""
-        return float(self._w[_O_COL])
+        return float(self._w[WORK.column_torque])
 
     @property
     def planned_rad(self) -> float:
         """The angle the planner planned for (after the reach saturation) [rad]."""
-        return float(self._w[_O_DR])
+        return float(self._w[WORK.planned])
 
     @property
     def planned_rates(self) -> tuple[float, float]:
         """Rate and acceleration of the planned angle [rad/s, rad/s^2]."""
-        return float(self._w[_O_DRD]), float(self._w[_O_DRDD])
+        return float(self._w[WORK.planned_rate]), float(self._w[WORK.planned_accel])
 
     @property
     def hand_torque_step_nm(self) -> float:
         """Torque of the hands on the wheel over the step (as ``plant.hand_torque_step_nm``)."""
-        return float(self._w[_O_THS])
+        return float(self._w[WORK.hand_torque_step])
 
     @property
     def sensor_torque_nm(self) -> float:
         """Column sensor reading of the step, T_hm - J_w dd(delta) [N m]."""
-        return float(self._w[_O_SENS])
+        return float(self._w[WORK.sensor])

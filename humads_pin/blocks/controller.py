@@ -19,11 +19,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.blas import dsymv as _dsymv
 
 from humads_pin.blocks.plant import PlantTerms
 from humads_pin.core.config import quote
 from humads_pin.core.errors import InputError, check_positive, lookup
+from humads_pin.kernels.controller import force_term, inverse_dynamics_arm, motion_acceleration
 
 #: Mode names a user may not define (they mean something else on the command line and in files).
 RESERVED_MODE_NAMES = ("hands_off", "both", "all")
@@ -84,7 +84,6 @@ class MotionController:
         self._a_full = np.zeros(n_arm + 1)  # the wheel's acceleration plays no part: 0
         self._err = 0.0
         self._tmp6 = np.zeros(6)
-        self._tmp_n = np.zeros(n_arm)
 
     def torque(
         self,
@@ -104,24 +103,23 @@ class MotionController:
         g = self.gains
         na = self.n_arm
         a = self._a_full[:na]
-        # a = a_d - K_D (v - v_d) - K_P (q - q_d), without temporaries where it is cheap.
-        np.subtract(terms.v[:na], v_d, out=a)
-        a *= -g.kd_per_s
-        a += a_d
-        a -= g.kp_per_s2 * (terms.q[:na] - q_d)
+        # The kernels of the compiled core (humads_pin.kernels.controller): eq. 5's PD part,
+        # its force term (F_rc^d = -K_GS (delta - delta_r) t, t = (d p_rim / d delta) / r per
+        # hand; F_rc = -(force of the rim on the hand)), and eq. 3 as M_aa a + b_a on M's upper
+        # triangle, as CRBA fills it.
+        motion_acceleration(
+            terms.q, terms.v, np.asarray(q_d, dtype=np.float64), np.asarray(v_d, dtype=np.float64),
+            np.asarray(a_d, dtype=np.float64), g.kp_per_s2, g.kd_per_s, a,
+        )  # fmt: skip
         if g.kf != 0.0:
-            # F_rc^d = -K_GS (delta - delta_r) t, with t = (d p_rim / d delta) / r per hand;
-            # a -= K_F J_b^T (F_rc - F_rc^d), F_rc = -(force of the rim on the hand).
-            self._err = err = g.kgs_n_per_rad * (terms.q[na] - delta_sw_r_rad)
-            t6 = self._tmp6
-            np.multiply(terms.rim_wheel_column, -err / terms.rim_radius_m, out=t6)
-            t6 += terms.hand_force
-            if g.kf != 1.0:
-                t6 *= g.kf
-            np.dot(t6, terms.hand_jac_arm, out=self._tmp_n)
-            a += self._tmp_n
-        # Eq. 3: tau = M a + C + N on the arm rows (M's upper triangle, as CRBA fills it).
-        return (_dsymv(1.0, terms.mass_matrix_upper, self._a_full, lower=0) + terms.nle)[:na]
+            self._err = force_term(
+                a, g.kf, g.kgs_n_per_rad, float(terms.q[na]), float(delta_sw_r_rad),
+                terms.rim_radius_m, terms.rim_wheel_column, terms.hand_force,
+                terms.hand_jac_arm, self._tmp6,
+            )  # fmt: skip
+        tau = np.empty(na)
+        inverse_dynamics_arm(terms.mass_matrix_upper, terms.nle, a, tau)
+        return tau
 
     @property
     def a_q(self) -> np.ndarray:

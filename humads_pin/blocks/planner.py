@@ -24,7 +24,12 @@ from scipy.interpolate import CubicSpline
 
 from humads_pin.blocks.body import ELBOW_FRAMES, HAND_FRAMES, RIM_FRAMES
 from humads_pin.blocks.plant import ArmWheelPlant
+from humads_pin.core import cache as disk
 from humads_pin.core.errors import InputError, SimulationError
+from humads_pin.core.resources import VERSION
+from humads_pin.kernels.planner import plan_reach, soft_saturate, spline_interval, spline_rates
+
+__all__ = ["MarkerIK", "PlannerParams", "PostureTable", "nominal_posture", "soft_saturate"]
 
 
 @dataclass(frozen=True)
@@ -72,21 +77,6 @@ class PlannerParams:
         ):
             if not (0.0 < frac < 1.0 and reach > 0.0):
                 raise InputError("planner reaches must be > 0 with soft fractions in (0, 1)")
-
-
-def soft_saturate(
-    x: float, x_dot: float, x_ddot: float, a: float, limit: float
-) -> tuple[float, float, float]:
-    """Identity within +/- a, then sign(x) (a + w tanh((|x| - a)/w)), w = limit - a: C2 at a,
-    approaching +/- limit; returns the value and its first two time derivatives."""
-    if -a <= x <= a:
-        return x, x_dot, x_ddot
-    w = limit - a
-    sgn = 1.0 if x > 0.0 else -1.0
-    th = math.tanh((abs(x) - a) / w)
-    sech2 = 1.0 - th * th
-    d2 = -2.0 * sech2 * th / w * sgn
-    return sgn * (a + w * th), sech2 * x_dot, d2 * x_dot * x_dot + sech2 * x_ddot
 
 
 class MarkerIK:
@@ -181,12 +171,9 @@ def _table_key(plant: ArmWheelPlant, p: PlannerParams) -> tuple[str, dict[str, s
     """The cache name of a posture table and what it is made from: the model's full
     serialisation (kinematics, inertias, frames), the planner parameters, this module's source
     and the libraries that compute it."""
-    from humads_pin.core.cache import digest
-    from humads_pin.core.resources import VERSION as __version__
-
     about = {
         "planner_params": repr(p),
-        "humads_pin": __version__,
+        "humads_pin": VERSION,
         "pinocchio": pin.__version__,
         "numpy": np.__version__,
         "planner_source_sha256": _source_sha256(),
@@ -194,7 +181,7 @@ def _table_key(plant: ArmWheelPlant, p: PlannerParams) -> tuple[str, dict[str, s
         "wheel_idx": str(plant.wheel_idx),
         "n_arm": str(plant.n_arm),
     }
-    return digest(about), about
+    return disk.digest(about), about
 
 
 @functools.cache
@@ -213,8 +200,6 @@ class PostureTable:
     def __init__(
         self, plant: ArmWheelPlant, params: PlannerParams | None = None, cache: bool = True
     ) -> None:
-        from humads_pin.core import cache as disk
-
         self.params = p = params or PlannerParams()
         self.n_arm = plant.n_arm
         n_half_lo = round(-p.grid_min_rad / p.grid_step_rad)
@@ -326,16 +311,28 @@ class PostureTable:
         r = self.desired(delta_rad, 1.0, 0.0)
         return r[0], r[1], r[2]
 
+    @property
+    def spline_coefficients(self) -> np.ndarray:
+        """The splines' cubic coefficients (n_intervals, 4, n_arm), per interval the rows of
+        (x^3, x^2, x, 1) in x = delta - (x0 + i h) [rad^-2, rad^-1, 1, rad]; read-only view."""
+        view = self._coef.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def spline_grid(self) -> tuple[float, float, int]:
+        """The splines' uniform grid: first knot x0 [rad], spacing h [rad], interval count."""
+        return self._x0, self._h, self._nint
+
     def _interval(self, delta_rad: float) -> tuple[int, float]:
-        u = (delta_rad - self._x0) / self._h
-        if not (0.0 <= u <= self._nint):
+        i, x = spline_interval(delta_rad, self._x0, self._h, self._nint)
+        if i < 0:
             lo, hi = math.degrees(self.grid_rad[0]), math.degrees(self.grid_rad[-1])
             raise SimulationError(
                 f"reference steering angle {math.degrees(delta_rad):.1f} deg is "
                 f"outside the posture table [{lo:.0f}, {hi:.0f}] deg"
             )
-        i = min(int(u), self._nint - 1)
-        return i, delta_rad - (self._x0 + i * self._h)
+        return i, x
 
     def plan(
         self, delta_r: float, r_dot: float, r_ddot: float, delta: float, delta_dot: float
@@ -347,28 +344,16 @@ class PostureTable:
         ``reach``; rates and accelerations follow by the chain rule (the wheel's acceleration,
         unknown to the planner, taken as zero), so q_d_dot and q_d_ddot never jump.
         """
-        e = delta_r - delta
-        a, lim = self.error_reach
-        if -a <= e <= a and -self.reach[0] <= delta_r <= self.reach[0]:
-            return delta_r, r_dot, r_ddot
-        e, e_dot, e_ddot = soft_saturate(e, r_dot - delta_dot, r_ddot, a, lim)
-        return soft_saturate(delta + e, delta_dot + e_dot, e_ddot, *self.reach)
+        (ea, el), (ra, rl) = self.error_reach, self.reach
+        return plan_reach(delta_r, r_dot, r_ddot, delta, delta_dot, ea, el, ra, rl)
 
     def desired(self, delta_r: float, delta_r_dot: float, delta_r_ddot: float) -> np.ndarray:
         """Rows q_d, q_d_dot, q_d_ddot (3 x n) for a reference angle and its derivatives.
 
-        Chain rule on the spline: q_d_dot = q' d_dot, q_d_ddot = q'' d_dot^2 + q' d_ddot, done as
-        one (3 x 4) basis times the interval's (4 x n) coefficients.
+        Chain rule on the spline: q_d_dot = q' d_dot, q_d_ddot = q'' d_dot^2 + q' d_ddot
+        (kernels.planner.spline_rates, as the compiled core).
         """
         i, x = self._interval(delta_r)
-        x2 = x * x
-        w, a = delta_r_dot, delta_r_ddot
-        d1 = (3.0 * x2, 2.0 * x)  # d/dx of (x^3, x^2, x, 1)
-        basis = np.array(
-            (
-                (x2 * x, x2, x, 1.0),
-                (d1[0] * w, d1[1] * w, w, 0.0),
-                (6.0 * x * w * w + d1[0] * a, 2.0 * w * w + d1[1] * a, a, 0.0),
-            )
-        )
-        return basis @ self._coef[i]
+        out = np.empty((3, self.n_arm))
+        spline_rates(self._coef, i, x, delta_r_dot, delta_r_ddot, out[0], out[1], out[2])
+        return out

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dposv as _dposv
+from scipy.linalg import eigh
 
 from humads_pin.blocks.body import (
     ARM_JOINTS,
@@ -45,6 +45,15 @@ from humads_pin.blocks.body import (
     urdf_text,
 )
 from humads_pin.core.errors import InputError, SimulationError, check_positive, lookup
+from humads_pin.kernels.column import column_torque
+from humads_pin.kernels.grip import (
+    generalized_grip_force,
+    grip_force,
+    hand_torque_on_wheel,
+    sensor_torque,
+    step_grip_force,
+)
+from humads_pin.kernels.integrator import cholesky_solve, semi_implicit_update, step_system
 
 
 @dataclass(frozen=True)
@@ -263,9 +272,7 @@ class ArmWheelPlant:
         self._jrel = np.zeros((6, self.nv))
         self._dp = np.zeros(6)
         self._dp_r, self._dp_l = self._dp[0:3], self._dp[3:6]
-        self._tmp6 = np.zeros(6)
-        self._jr_wheel = self._jr[:, self.wheel_idx]
-        self._neg_k, self._c = -self.grip.stiffness_n_per_m, self.grip.damping_ns_per_m
+        self._c = self.grip.damping_ns_per_m
         self._k_col = self.column.stiffness_nm_per_rad
         self._wheel_inertia = self.wheel_inertia_kgm2
         self._c_col = self.column.damping_nms_per_rad
@@ -276,6 +283,8 @@ class ArmWheelPlant:
         self.hand_torque_step_nm = 0.0
         self.sensor_torque_nm = 0.0
         self._rhs = np.zeros(self.nv)
+        self._a_mat = np.zeros((self.nv, self.nv))
+        self._dv = np.zeros(self.nv)
         #: Generalized cabin inertial force f_cabin on every joint [N m] (plant/cabin.py), added
         #: to the step's right-hand side when ``cabin_loads`` is True (set by the closed loop).
         self.cabin_gen_force = np.zeros(self.nv)
@@ -287,6 +296,9 @@ class ArmWheelPlant:
         self._w_grip = (self.dt_s * c if self._implicit_c else 0.0) + (
             self.dt_s**2 * k if self._implicit_k else 0.0
         )
+        # The implicit parts of the step's grip force (kernels.grip.step_grip_force).
+        self._damping_step = c if self._implicit_c else 0.0
+        self._stiffness_step = self.dt_s * k if self._implicit_k else 0.0
 
     # -- set-up ---------------------------------------------------------------------------------
     def _rim_radius(self) -> float:
@@ -309,6 +321,33 @@ class ArmWheelPlant:
         jid = self.model.getJointId(WHEEL_JOINT)
         return float(self.model.inertias[jid].inertia[2, 2])
 
+    @property
+    def grip_weight(self) -> float:
+        """Weight w of J_rel^T J_rel in the step matrix, dt c (implicit damping) + dt^2 k
+        (implicit spring) [N s/m] (module docstring)."""
+        return self._w_grip
+
+    @property
+    def damping_step(self) -> float:
+        """Grip damping c the step treats implicitly (0 with the "explicit" scheme) [N s/m]."""
+        return self._damping_step
+
+    @property
+    def stiffness_step(self) -> float:
+        """dt k when the step treats the grip spring implicitly, else 0 [N s/m]."""
+        return self._stiffness_step
+
+    @property
+    def step_count(self) -> int:
+        """Steps taken since the last :meth:`set_state` (the divergence check runs every 64)."""
+        return self._steps
+
+    def advance_clock(self) -> None:
+        """Count one step and advance the time by dt, for an engine that advanced ``q`` and
+        ``v`` itself (the compiled core); :meth:`advance` does it on its own."""
+        self.t_s += self.dt_s
+        self._steps += 1
+
     # -- per-step terms -------------------------------------------------------------------------
     def compute(self) -> PlantTerms:
         """Rigid-body terms, grip kinematics and forces at the current (q, v); returns them.
@@ -320,7 +359,7 @@ class ArmWheelPlant:
         if not self.hands_on:
             # Hands off: the arms are not simulated (they rest), the wheel turns alone.
             self.hand_torque_on_wheel_nm = self.terms.hand_torque_nm = 0.0
-            self.column_torque_nm = -(self._k_col * q[-1] + self._c_col * v[-1])
+            self.column_torque_nm = column_torque(self._k_col, self._c_col, q[-1], v[-1])
             return self.terms
         # CRBA in the WORLD convention fills the upper triangle of M and, on the way, the joint
         # placements and world Jacobians (tests compare with computeAllTerms).
@@ -341,17 +380,14 @@ class ArmWheelPlant:
         jh[3:6] = jac(model, data, hl, lwa)[:3]
         jr[0:3] = jac(model, data, rr, lwa)[:3]
         jr[3:6] = jac(model, data, rl, lwa)[:3]
+        # The force laws are the kernels the compiled core runs (humads_pin.kernels.grip);
+        # the kinematics above stay Pinocchio's, an independent check on the core's.
         jrel, force = self._jrel, self._force
-        np.subtract(jh, jr, out=jrel)
-        np.multiply(self._dp, self._neg_k, out=force)
-        np.dot(jrel, v, out=self._tmp6)
-        self._tmp6 *= self._c
-        force -= self._tmp6
-        np.dot(force, jrel, out=self.grip_gen_force)
-        # Torque the hands put on the wheel: each rim point receives -force.
-        self.hand_torque_on_wheel_nm = -float(self._jr_wheel @ force)
+        grip_force(self._dp, jh, jr, v, self.grip.stiffness_n_per_m, self._c, jrel, force)
+        generalized_grip_force(force, jrel, self.grip_gen_force)
+        self.hand_torque_on_wheel_nm = hand_torque_on_wheel(jr, force, self.wheel_idx)
         self.terms.hand_torque_nm = self.hand_torque_on_wheel_nm
-        self.column_torque_nm = -(self._k_col * q[-1] + self._c_col * v[-1])
+        self.column_torque_nm = column_torque(self._k_col, self._c_col, q[-1], v[-1])
         self.terms.mass_matrix_upper = data.M
         return self.terms
 
@@ -408,29 +444,23 @@ class ArmWheelPlant:
             v[w] += dv_w
             q[w] += dt * v[w]
             self.hand_torque_step_nm = 0.0
-            self.sensor_torque_nm = -self._wheel_inertia * dv_w / dt
+            self.sensor_torque_nm = sensor_torque(0.0, self._wheel_inertia, dv_w, dt, 0.0)
         else:
             dv = self._solve_step(tau_arm_nm, wheel_torque_nm)
-            self.v += dv
-            self.q += dt * self.v
+            semi_implicit_update(q, v, dv, dt)
             # The grip force this step applied: the start-of-step spring, the damping at v+ (and,
             # with the "implicit" scheme, the spring's increment over the step, dt k J v+).
             f = self._force_step
-            np.dot(self._jrel, dv, out=f)
-            f *= -self._c if self._implicit_c else 0.0
-            f += self._force
-            if self._implicit_k:
-                f -= (dt * self.grip.stiffness_n_per_m) * (self._jrel @ self.v)
-            self.hand_torque_step_nm = -float(self._jr_wheel @ f)
-            # Column sensor between actuator and wheel (paper Fig. 3): what the wheel passes on,
-            # T_hm - J_w (its absolute angular acceleration about the column), from the torques
-            # of this very step. In a moving cabin that acceleration is dd(delta) plus the
-            # cabin's, whose inertial torque on the wheel is f_cabin[w] = -J_w (cabin part): so
-            # T_hm - J_w dd(delta) + f_cabin[w]. For the rigid column it equals
-            # -(T_ADS + T_column) to rounding (M's wheel row holds only J_w).
-            self.sensor_torque_nm = self.hand_torque_step_nm - self._wheel_inertia * dv[w] / dt
-            if self.cabin_loads:
-                self.sensor_torque_nm += float(self.cabin_gen_force[w])
+            step_grip_force(
+                self._jrel, dv, v, self._force, self._damping_step, self._stiffness_step, f
+            )
+            self.hand_torque_step_nm = hand_torque_on_wheel(self._jr, f, w)
+            # Column sensor between actuator and wheel (paper Fig. 3), T_hm - J_w dd(delta)
+            # + f_cabin[w] (kernels.grip.sensor_torque says why).
+            cabin = float(self.cabin_gen_force[w]) if self.cabin_loads else 0.0
+            self.sensor_torque_nm = sensor_torque(
+                self.hand_torque_step_nm, self._wheel_inertia, float(dv[w]), dt, cabin
+            )
         self.t_s += dt
         self._steps += 1
         if self._steps % 64 == 0:
@@ -438,29 +468,19 @@ class ArmWheelPlant:
 
     def _solve_step(self, tau_arm_nm: np.ndarray, wheel_torque_nm: float) -> np.ndarray:
         """Velocity increment dv of one imex step (module docstring), hands on the rim."""
-        dt = self.dt_s
-        na, w = self.n_arm, self.wheel_idx
-        rhs = self._rhs
-        np.subtract(self.grip_gen_force, self.nle, out=rhs)
-        rhs[:na] += tau_arm_nm
-        rhs[w] += wheel_torque_nm + self.column_torque_nm
-        if self.cabin_loads:
-            rhs += self.cabin_gen_force
-        # Upper triangle of M + w J^T J; LAPACK's Cholesky reads only that triangle.
-        if self._w_grip > 0.0:
-            jrel = self._jrel
-            a_mat = jrel.T @ jrel
-            if self._implicit_k:
-                rhs -= (dt * self.grip.stiffness_n_per_m) * (a_mat @ self.v)
-            a_mat *= self._w_grip
-            a_mat += self.data.M
-        else:
-            a_mat = self.data.M.copy()
-        rhs *= dt
-        _, dv, info = _dposv(a_mat, rhs, lower=0, overwrite_a=1, overwrite_b=1)
+        # Upper triangle of M + w J^T J and the right-hand side, then its Cholesky solve: the
+        # kernels of the compiled core (humads_pin.kernels.integrator).
+        tau = np.asarray(tau_arm_nm, dtype=np.float64)
+        step_system(
+            self.data.M, self.nle, self._jrel, self._force, tau,
+            float(wheel_torque_nm) + self.column_torque_nm, self.cabin_gen_force,
+            bool(self.cabin_loads), self.v, self.dt_s, self._w_grip, self._stiffness_step,
+            self._a_mat, self._rhs,
+        )  # fmt: skip
+        info = cholesky_solve(self._a_mat, self._rhs, self._dv)
         if info != 0:
             raise SimulationError(f"singular step matrix at t={self.t_s:.4f} s (LAPACK {info})")
-        return dv
+        return self._dv
 
     def check_finite(self) -> None:
         """Stop with a clear error if the state is not finite or beyond physical bounds."""
@@ -484,8 +504,6 @@ class ArmWheelPlant:
         """
         if self._implicit_k or not self.hands_on:
             return math.inf
-        from scipy.linalg import eigh
-
         self.compute()
         lam = eigh(
             self.grip.stiffness_n_per_m * (self._jrel.T @ self._jrel),

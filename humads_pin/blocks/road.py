@@ -741,7 +741,8 @@ class SplinePath(Path):
     that ``|r'(s)| = 1`` to ~1e-6 or better for smooth data, so s is arc length. Heading and
     curvature come from the spline derivatives, ``psi = atan2(y', x')`` (unwrapped) and
     ``kappa = (x' y'' - y' x'') / |r'|^3``. Cubic (not-a-knot) interpolation goes through the
-    points; noisy data should be smoothed before loading (as for :mod:`humads_pin.blocks.reference`).
+    points; noisy data should be smoothed before loading (as for
+    :mod:`humads_pin.blocks.reference`).
     """
 
     def __init__(

@@ -36,6 +36,11 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from humads_pin.core.errors import InputError, SimulationError, check_positive
+from humads_pin.kernels.bicycle import rates as _rates_kernel
+from humads_pin.kernels.bicycle import rk4_step as _rk4_kernel
+from humads_pin.kernels.bicycle import tyre_forces
+
+_tyre_forces = tyre_forces.py_func
 
 #: Order of the entries of :attr:`Vehicle.state` and of :meth:`Vehicle.derivatives`.
 STATE_NAMES = ("x_m", "y_m", "psi_rad", "beta_rad", "yaw_rate_radps", "speed_mps")
@@ -285,14 +290,11 @@ class Vehicle:
             self._lf**2 * self._kf2 + self._lr**2 * self._kr2
         ) / self._iz
         self.set_state((x_m, y_m, psi_rad, beta_rad, yaw_rate_radps, speed_mps), t_s=t_s)
-        # compiled=True: step() runs the same RK4 compiled with numba (vehicle/compiled.py).
+        # The RK4 step of kernels/bicycle.py: compiled=True runs it compiled with numba, False
+        # its Python source (py_func, the readable reference), the same arithmetic.
         self._p = (self._kf2, self._kr2, self._lf, self._lr, self._m, self._iz, self._f_rr,
                    self._k_aero)  # fmt: skip
-        self._compiled = None
-        if compiled:
-            from humads_pin.blocks.vehicle_compiled import rk4_step
-
-            self._compiled = rk4_step
+        self._compiled = _rk4_kernel if compiled else _rk4_kernel.py_func
 
     def set_state(self, state: np.ndarray | tuple[float, ...], *, t_s: float | None = None) -> None:
         """Overwrite the state (order :data:`STATE_NAMES`) and optionally the time [s]."""
@@ -330,18 +332,10 @@ class Vehicle:
         f_ext: float = 0.0,
         m_ext: float = 0.0,
     ) -> tuple[float, float, float, float, float, float]:
-        inv_v = 1.0 / v
-        fyf = -self._kf2 * (beta + self._lf * r * inv_v - delta_f)  # both front tyres [N]
-        fyr = -self._kr2 * (beta - self._lr * r * inv_v)  # both rear tyres [N]
-        course = psi + beta
-        return (
-            v * math.cos(course),
-            v * math.sin(course),
-            r,
-            (fyf + fyr + f_ext) * inv_v / self._m - r,
-            (self._lf * fyf - self._lr * fyr + m_ext) / self._iz,
-            (f_pedal - self._f_rr - self._k_aero * v * v) / self._m,
-        )
+        return _rates_kernel(
+            psi, beta, r, v, delta_f, f_pedal, f_ext, m_ext, self._kf2, self._kr2, self._lf,
+            self._lr, self._m, self._iz, self._f_rr, self._k_aero,
+        )  # fmt: skip
 
     def derivatives(
         self,
@@ -389,10 +383,12 @@ class Vehicle:
             lateral_force_n: External lateral force [N].
         """
         _check_inputs(None, delta_sw_rad, 0.0, lateral_force_n, 0.0)
-        inv_v = 1.0 / self._v
         delta_f = delta_sw_rad * self._inv_ratio
-        fyf = -self._kf2 * (self._beta + self._lf * self._r * inv_v - delta_f)
-        fyr = -self._kr2 * (self._beta - self._lr * self._r * inv_v)
+        # The kernel's Python source: called every outer step, where numba's dispatch (eight
+        # float arguments) would cost more than the arithmetic; the same numbers.
+        fyf, fyr = _tyre_forces(
+            self._beta, self._r, self._v, delta_f, self._kf2, self._kr2, self._lf, self._lr
+        )
         return (fyf + fyr + float(lateral_force_n)) / self._m
 
     def step(
@@ -425,54 +421,10 @@ class Vehicle:
             )
         delta_f = delta_sw_rad * self._inv_ratio
         f_pedal = pedal_force_n(self.params, pedal_pct)
-        if self._compiled is not None:  # the same RK4, compiled (vehicle/compiled.py)
-            self._x, self._y, self._psi, self._beta, self._r, self._v = self._compiled(
-                (self._x, self._y, self._psi, self._beta, self._r, v),
-                dt_s, delta_f, f_pedal, f_ext, m_ext, self._p,
-            )  # fmt: skip
-            self._after_step(dt_s)
-            return
-        rates = self._rates
-        psi, beta, r = self._psi, self._beta, self._r
-        h = 0.5 * dt_s
-        k1 = rates(psi, beta, r, v, delta_f, f_pedal, f_ext, m_ext)
-        k2 = rates(
-            psi + h * k1[2],
-            beta + h * k1[3],
-            r + h * k1[4],
-            v + h * k1[5],
-            delta_f,
-            f_pedal,
-            f_ext,
-            m_ext,
-        )
-        k3 = rates(
-            psi + h * k2[2],
-            beta + h * k2[3],
-            r + h * k2[4],
-            v + h * k2[5],
-            delta_f,
-            f_pedal,
-            f_ext,
-            m_ext,
-        )
-        k4 = rates(
-            psi + dt_s * k3[2],
-            beta + dt_s * k3[3],
-            r + dt_s * k3[4],
-            v + dt_s * k3[5],
-            delta_f,
-            f_pedal,
-            f_ext,
-            m_ext,
-        )
-        w = dt_s / 6.0
-        self._x += w * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])  # x, y: += is the same as x + ...
-        self._y += w * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
-        self._psi = psi + w * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
-        self._beta = beta + w * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
-        self._r = r + w * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
-        self._v = v + w * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5])
+        self._x, self._y, self._psi, self._beta, self._r, self._v = self._compiled(
+            (self._x, self._y, self._psi, self._beta, self._r, v),
+            dt_s, delta_f, f_pedal, f_ext, m_ext, self._p,
+        )  # fmt: skip
         self._after_step(dt_s)
 
     def _after_step(self, dt_s: float) -> None:

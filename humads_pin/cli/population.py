@@ -13,6 +13,7 @@ from humads_pin.cli.common import (
     dump_json,
     sigterm_as_interrupt,
 )
+from humads_pin.experiments.population import run_population
 
 
 @click.command(name="population", cls=HumadsCommand)
@@ -37,8 +38,6 @@ def main(
     quiet: bool,
 ) -> None:
     """Sample drivers (body, impedance, delays) and run them over conditions and modes."""
-    from humads_pin.experiments.population import run_population
-
     out = out_dir if out_dir is not None else Path(f"population_{spec_path.stem}")
     with sigterm_as_interrupt():
         res = run_population(

@@ -2,23 +2,14 @@
 
 from __future__ import annotations
 
-import contextlib
 from pathlib import Path
 
 import click
 
 from humads_pin.blocks.controller import DRIVER_MODES
-from humads_pin.blocks.plant import DEFAULT_DT_S, check_dt
+from humads_pin.blocks.plant import DEFAULT_DT_S
 from humads_pin.cli.common import OUT_DIR, HumadsCommand, dump_json, run, sigterm_as_interrupt
-from humads_pin.core.errors import InputError
-from humads_pin.experiments.impedance import (
-    load_validation_spec,
-    table,
-    validate,
-    validation_plant,
-    write_outputs,
-)
-from humads_pin.store.outdir import output_folder
+from humads_pin.experiments.impedance import table, validate_impedance
 
 MODE_CHOICES = (*DRIVER_MODES, "both")
 
@@ -53,24 +44,9 @@ def main(
     mode: str, dt_s: float, out_dir: Path | None, as_json: bool, spec_path: Path | None
 ) -> None:
     """Fit eq. 8 (J_hm, B_hm, K_hm) to the simulated arms and compare with Pick & Cole."""
-    check_dt(dt_s)
-    spec = load_validation_spec(spec_path)
-    spec.disturbance.check_for_dt(dt_s, f"{spec.source}: disturbance")
-    modes = list(DRIVER_MODES) if mode == "both" else [mode]
-    modes.sort(key=lambda m: m != "relaxed")
-    missing = [m for m in modes if m not in spec.references]
-    if missing:
-        raise InputError(
-            f"{spec.source}: no [reference.{missing[0]}] table; allowed: a spec with a "
-            f"reference for every mode validated ({', '.join(modes)}), or --mode "
-            f"{' / '.join(spec.references)}"
-        )
-    prepared = validation_plant(dt_s)  # every input is checked before the output folder is touched
-    folder = output_folder(out_dir) if out_dir is not None else contextlib.nullcontext()
     # `kill` (SIGTERM) stops like Ctrl-C: exit 130, and a folder left empty is removed.
-    with folder as out, sigterm_as_interrupt():
-        results = validate(modes, dt_s, spec_path, prepared)
-        written = write_outputs(results, out) if out is not None else []
+    with sigterm_as_interrupt():
+        results, written = validate_impedance(mode, dt_s, out_dir, spec_path)
     if as_json:
         click.echo(
             dump_json(

@@ -1,9 +1,9 @@
 """The one checker of every TOML input file (scenarios, sweep and population specs, the impedance
 validation spec): read the file, then build frozen dataclasses field by field.
 
-Every problem is one :class:`~humads_pin.core.errors.InputError` line naming the file, the key and what
-is allowed; an unknown key gets a "did you mean" suggestion. Missing keys take the dataclass
-defaults, whose sources are in their docstrings.
+Every problem is one :class:`~humads_pin.core.errors.InputError` line naming the file, the key
+and what is allowed; an unknown key gets a "did you mean" suggestion. Missing keys take the
+dataclass defaults, whose sources are in their docstrings.
 """
 
 from __future__ import annotations

@@ -6,6 +6,7 @@ Anything a user can cause (bad option, bad file, bad parameter) raises a subclas
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping
 from typing import TypeVar
 
@@ -31,8 +32,6 @@ class SimulationError(HumadsError, RuntimeError):
 def check_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
     """Return ``value`` as float if it is a finite, positive real number, else raise
     :class:`InputError` (strings, booleans and None are not numbers here)."""
-    import numbers
-
     bound = ">= 0" if allow_zero else "> 0"
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         shown = repr(value) if len(repr(value)) <= 60 else repr(value)[:57] + "..."

@@ -31,7 +31,6 @@ def to_jsonable(obj: Any) -> Any:
     return obj
 
 
-
 @contextmanager
 def atomic_path(final: Path) -> Iterator[Path]:
     """Yield a temporary path next to ``final``; rename it to ``final`` only on success."""

@@ -15,8 +15,11 @@ Children die with their parent (``die_with_parent``) and never outlive the call.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import faulthandler
 import os
+import pickle
+import selectors
 import signal
 import struct
 import sys
@@ -60,7 +63,7 @@ def stop_signals_held() -> Iterator[None]:
     the recording of its child, and for code that forks through a library (a fork-context
     process pool starts its workers on submit), where an interrupt raised inside the fork's
     callbacks would be ignored by Python and lost. The signals are blocked in this thread, and
-    the commands' handler defers the stop (``io.stop.deferred``), since a signal can reach the
+    the commands' handler defers the stop (``core.stop.deferred``), since a signal can reach the
     process through another thread."""
     before = signal.pthread_sigmask(signal.SIG_BLOCK, [])  # the mask, unchanged
     with stop.deferred():  # the commands' handler records a stop here and raises it after
@@ -90,8 +93,6 @@ def die_with_parent(parent_pid: int) -> None:
     gets SIGKILL from the kernel (Linux prctl PR_SET_PDEATHSIG), and, portably, a watchdog
     thread ends it once its parent pid changes (re-parented to init)."""
     if sys.platform.startswith("linux"):
-        import ctypes
-
         try:
             libc = ctypes.CDLL(None, use_errno=True)
             libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
@@ -127,8 +128,6 @@ def _died(status: int) -> str:
 
 def _child_task(fn: Callable[[T], R], task: T, r: int, w: int, parent: int) -> None:
     """A ``fork_each`` child: one task, its pickled result down the pipe, out (never returns)."""
-    import pickle
-
     code = 1
     try:
         os.close(r)
@@ -165,9 +164,6 @@ def fork_each(
     it. ``more()`` is asked before each new child: once it says no, no task starts; the tasks
     never started are returned. However the call ends, no child outlives it.
     """
-    import pickle
-    import selectors
-
     parent = os.getpid()
     pending = list(tasks)
     running: dict[int, tuple[int, T, bytearray]] = {}  # read fd -> (pid, task, bytes so far)

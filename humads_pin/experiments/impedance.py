@@ -15,14 +15,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import least_squares
+from scipy.signal import lfilter
 
-from humads_pin.blocks.controller import DriverGains, MotionController, driver_mode
+from humads_pin.blocks.compiled import CompiledCore
+from humads_pin.blocks.controller import DRIVER_MODES, DriverGains, MotionController, driver_mode
 from humads_pin.blocks.planner import PostureTable
 from humads_pin.blocks.plant import DEFAULT_DT_S, FREE_COLUMN, ArmWheelPlant, check_dt, load_model
 from humads_pin.core.config import convert, quote, read_toml, unknown_key
 from humads_pin.core.errors import InputError, check_positive
 from humads_pin.core.resources import data_dir
 from humads_pin.store.hdf5 import Signal, save_figure, write_hdf5
+from humads_pin.store.outdir import output_folder
 
 
 @dataclass(frozen=True)
@@ -56,8 +60,7 @@ class ArmImpedance:
         The torque is held over each sample (zero-order hold), as in our fixed-step simulation;
         the exact ZOH discretisation comes from python-control, the filtering from SciPy.
         """
-        import control
-        from scipy.signal import lfilter
+        import control  # ~1 s to import (with matplotlib): only this fit needs it
 
         dt = float(t_s[1] - t_s[0])
         sys = control.tf(
@@ -151,8 +154,6 @@ class ValidationSpec:
     def from_table(cls, data: dict, where: str) -> ValidationSpec:
         """Build from the TOML table ``[reference.MODE]`` + ``[disturbance]``, every value
         checked by io.config."""
-        from humads_pin.blocks.controller import DRIVER_MODES
-
         names = ["reference", "disturbance"]
         for key in data:
             if key not in names:
@@ -244,8 +245,6 @@ def simulate_hold(
     f_r = np.empty((n, 3))
     taus = np.empty((n, plant.n_arm))
     if engine == "compiled":
-        from humads_pin.blocks.compiled import CompiledCore
-
         # The planner's reference is 0 throughout: q_d = q_nominal, v_d = a_d = 0, delta_r = 0.
         core = CompiledCore(plant, table, gains)
         for i in range(n):
@@ -276,8 +275,6 @@ def fit_impedance(
     derivatives), then minimise the simulated-minus-measured angle with scipy. The fitted inertia
     minus ``extra_inertia_kgm2`` (the wheel's own) is J_hm.
     """
-    from scipy.optimize import least_squares
-
     dt = float(t_s[1] - t_s[0])
     w = np.gradient(angle_rad, dt)
     a = np.gradient(w, dt)
@@ -534,3 +531,41 @@ def table(results: list[ModeResult]) -> str:
             f"{r.sim_time_s:.0f} s simulated in {r.wall_time_s:.2f} s"
         )
     return "\n".join(lines)
+
+
+def validate_impedance(
+    mode: str = "both",
+    dt_s: float = DEFAULT_DT_S,
+    out: str | Path | None = None,
+    spec_path: Path | None = None,
+) -> tuple[list[ModeResult], list[Path]]:
+    """``humads validate-impedance``: check every input, fit eq. 8 to the simulated arms in
+    each mode (``"both"``: relaxed first, then tense) and write the outputs into ``out``.
+
+    Args:
+        mode: A key of ``DRIVER_MODES`` or ``"both"``.
+        dt_s: Physics step [s].
+        out: Folder for impedance_validation.h5 and .png; None writes nothing.
+        spec_path: Reference/disturbance TOML (default: the bundled one).
+
+    Returns:
+        The results per mode and the files written.
+    """
+    check_dt(dt_s)
+    spec = load_validation_spec(spec_path)
+    spec.disturbance.check_for_dt(dt_s, f"{spec.source}: disturbance")
+    modes = list(DRIVER_MODES) if mode == "both" else [mode]
+    modes.sort(key=lambda m: m != "relaxed")
+    missing = [m for m in modes if m not in spec.references]
+    if missing:
+        raise InputError(
+            f"{spec.source}: no [reference.{missing[0]}] table; allowed: a spec with a "
+            f"reference for every mode validated ({', '.join(modes)}), or --mode "
+            f"{' / '.join(spec.references)}"
+        )
+    prepared = validation_plant(dt_s)  # every input is checked before the folder is touched
+    if out is None:
+        return validate(modes, dt_s, spec_path, prepared), []
+    with output_folder(out) as folder:
+        results = validate(modes, dt_s, spec_path, prepared)
+        return results, write_outputs(results, folder)

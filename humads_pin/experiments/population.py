@@ -47,8 +47,11 @@ from typing import Any
 import numpy as np
 
 from humads_pin.blocks.body import DE_LEVA
-from humads_pin.core.config import from_mapping, quote, read_toml
+from humads_pin.core.config import from_mapping, quote, read_toml, unknown_key
 from humads_pin.core.errors import InputError
+from humads_pin.core.files import atomic_path
+from humads_pin.experiments.run import check_score
+from humads_pin.experiments.sweep import SCHEDULER_RE, SweepOutcome, run_planned
 from humads_pin.scenario.conditions import CONDITIONS, plan_runs
 from humads_pin.scenario.scenario import Scenario, load_scenario
 from humads_pin.scenario.sweep_spec import (
@@ -56,11 +59,14 @@ from humads_pin.scenario.sweep_spec import (
     Axis,
     RunSpec,
     SampleSpec,
-    _collect,
-    _round,
     add_point,
     build_scenario,
+    collect_parameters,
+    round_value,
 )
+from humads_pin.store.hdf5 import save_figure
+from humads_pin.store.outdir import output_folder
+from humads_pin.store.sweep import PARTS_DIR, PLOTS_DIR, pretty_label, read_records
 
 TOP_KEYS = (
     "name",
@@ -100,22 +106,22 @@ HEADLINE_METRICS = (
 
 
 def _frozen_normal(d: Distribution) -> Any:
-    from scipy.stats import norm
+    from scipy.stats import norm  # ~1.3 s to import: not at start-up
 
     return norm(loc=d.mean, scale=d.sd)
 
 
 def _frozen_lognormal(d: Distribution) -> Any:
-    from scipy.stats import lognorm
-
     # mean and sd of the variable itself: s^2 = ln(1 + (sd/mean)^2), median = mean / sqrt(1+cv^2)
+    from scipy.stats import lognorm  # ~1.3 s to import: not at start-up
+
     assert d.mean is not None and d.sd is not None
     s2 = math.log1p((d.sd / d.mean) ** 2)
     return lognorm(s=math.sqrt(s2), scale=d.mean * math.exp(-0.5 * s2))
 
 
 def _frozen_uniform(d: Distribution) -> Any:
-    from scipy.stats import uniform
+    from scipy.stats import uniform  # ~1.3 s to import: not at start-up
 
     assert d.low is not None and d.high is not None
     return uniform(loc=d.low, scale=d.high - d.low)
@@ -278,8 +284,6 @@ def load_population_spec(path: str | Path) -> PopulationSpec:
     where = str(p)
     for key in raw:
         if key not in TOP_KEYS:
-            from humads_pin.core.config import unknown_key
-
             raise unknown_key(where, key, TOP_KEYS)
     name = raw.get("name", p.stem)
     if not isinstance(name, str) or not name.strip():
@@ -323,8 +327,6 @@ def load_population_spec(path: str | Path) -> PopulationSpec:
             raise InputError(f"{w} must be a table")
         for key in t:
             if key not in ("stature_m", "mass_kg", "stature_mass_correlation"):
-                from humads_pin.core.config import unknown_key
-
                 raise unknown_key(w, key, ("stature_m", "mass_kg", "stature_mass_correlation"))
         for key in ("stature_m", "mass_kg"):
             if key not in t:
@@ -349,7 +351,7 @@ def load_population_spec(path: str | Path) -> PopulationSpec:
         params[IMPEDANCE_SCALE] = _distribution(
             params_raw[IMPEDANCE_SCALE], f"{where}: parameters.{IMPEDANCE_SCALE}"
         )
-    for dotted, tp, spec in _collect(scen, base, "", f"{where}: parameters"):
+    for dotted, tp, spec in collect_parameters(scen, base, "", f"{where}: parameters"):
         if tp is not float or dotted.startswith("body."):
             raise InputError(
                 f"{where}: parameters.{dotted} cannot be sampled here: allowed: number fields "
@@ -391,10 +393,10 @@ def _check_bounds(spec: PopulationSpec, base: Scenario) -> None:
 
 
 def _unit_points(d: int, sample: SampleSpec) -> np.ndarray:
+    from scipy.stats import qmc  # ~1.3 s to import: not at start-up
+
     rng = np.random.default_rng(sample.seed)
     if sample.method == "lhs":
-        from scipy.stats import qmc
-
         try:
             engine = qmc.LatinHypercube(d=d, rng=rng)
         except TypeError:  # scipy < 1.15
@@ -405,7 +407,7 @@ def _unit_points(d: int, sample: SampleSpec) -> np.ndarray:
 
 def sample_drivers(spec: PopulationSpec) -> list[dict[str, Any]]:
     """The sampled drivers: one dict per driver of :attr:`PopulationSpec.columns` values."""
-    from scipy.stats import norm
+    from scipy.stats import norm  # ~1.3 s to import: not at start-up
 
     u = _unit_points(3 + len(spec.parameters), spec.sample)
     n = len(u)
@@ -428,11 +430,11 @@ def sample_drivers(spec: PopulationSpec) -> list[dict[str, Any]]:
     for k in range(n):
         drv: dict[str, Any] = {
             "body.sex": "female" if female[k] else "male",
-            "body.stature_m": _round(float(stature[k])),
-            "body.mass_kg": _round(float(mass[k])),
+            "body.stature_m": round_value(float(stature[k])),
+            "body.mass_kg": round_value(float(mass[k])),
         }
         for name, x in params.items():
-            drv[name] = _round(float(x[k]))
+            drv[name] = round_value(float(x[k]))
         drivers.append(drv)
     return drivers
 
@@ -451,8 +453,8 @@ def scenario_values(
             )
         for m in modes:
             g = base.modes[m]
-            vals[f"modes.{m}.kp_per_s2"] = _round(g.kp_per_s2 * s)
-            vals[f"modes.{m}.kd_per_s"] = _round(g.kd_per_s * math.sqrt(s))
+            vals[f"modes.{m}.kp_per_s2"] = round_value(g.kp_per_s2 * s)
+            vals[f"modes.{m}.kd_per_s"] = round_value(g.kd_per_s * math.sqrt(s))
     return vals
 
 
@@ -509,7 +511,7 @@ def sensitivity_table(
     spec: PopulationSpec, runs: Sequence[RunSpec], records: Mapping[str, Any]
 ) -> list[dict[str, Any]]:
     """Spearman's rho of each metric with each sampled column (sex: 1 = female), per group."""
-    from scipy.stats import spearmanr
+    from scipy.stats import spearmanr  # ~1.3 s to import: not at start-up
 
     rows = []
     for (c, m), items in _groups(runs, records).items():
@@ -549,8 +551,6 @@ def sensitivity_table(
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]], head: Sequence[str]) -> Path:
-    from humads_pin.core.files import atomic_path
-
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(head))
         w.writeheader()
@@ -569,8 +569,6 @@ def bands_figure(pct: list[dict[str, Any]]) -> Any:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from humads_pin.store.sweep import pretty_label
 
     keys = [k for k in HEADLINE_METRICS if any(r["metric"] == k for r in pct)]
     ncol = 4
@@ -643,8 +641,6 @@ def write_population_outputs(
     out: Path, spec: PopulationSpec, runs: Sequence[RunSpec], records: Mapping[str, Any]
 ) -> list[Path]:
     """Percentiles CSV, sensitivity CSV, population.md and the bands figure."""
-    from humads_pin.store.hdf5 import atomic_path, save_figure
-
     pct = percentile_table(runs, records)
     sens = sensitivity_table(spec, runs, records)
     files = [
@@ -680,27 +676,24 @@ def run_population(
     scheduler: str | None = None,
     max_runs: int | None = None,
     progress: bool = True,
-) -> Any:
+) -> SweepOutcome:
     """Run (or resume) the population of ``spec_path`` into ``out`` on the sweep's runner.
 
     Returns the sweep's :class:`~humads_pin.experiments.sweep.SweepOutcome` with the population
     files added (written only when every planned run was attempted).
     """
-    from humads_pin.store.outdir import output_folder
-    from humads_pin.store.sweep import PARTS_DIR, PLOTS_DIR, read_records
-    from humads_pin.sweep import runner
-
     t0 = time.perf_counter()
-    if scheduler is not None and not runner._SCHEDULER_RE.match(scheduler):
+    if scheduler is not None and not SCHEDULER_RE.match(scheduler):
         raise InputError(f"--scheduler {quote(scheduler)} is invalid: allowed: tcp://HOST:PORT")
     if workers is not None and scheduler is not None:
         raise InputError("--workers and --scheduler exclude each other: give one")
     spec = load_population_spec(spec_path)
     base = load_scenario(spec.scenario_path)
+    check_score(base)  # the score kind, before any folder or run
     runs = plan_population(spec, base)
     with output_folder(out, tmp_dirs=(PARTS_DIR, PLOTS_DIR)) as out_dir:
         (out_dir / PARTS_DIR).mkdir(exist_ok=True)
-        res = runner._run_locked(
+        res = run_planned(
             spec, base, runs, out_dir, workers, scheduler, False, False, max_runs, progress, t0
         )
         files = res.files

@@ -16,7 +16,7 @@ from typing import Any
 
 from humads_pin.analysis.metrics import compute_metrics
 from humads_pin.analysis.score import SCORES, score_run
-from humads_pin.blocks.ads.protocol import make_assist
+from humads_pin.blocks.ads.registry import make_assist
 from humads_pin.blocks.controller import DRIVER_MODES, DriverGains, driver_mode
 from humads_pin.blocks.plant import check_trajectory
 from humads_pin.blocks.road_reference import RoadReference
@@ -134,6 +134,7 @@ def clear_models() -> None:
 
 # ---------------------------------------------------------------------------- one run --
 
+
 def run_one(
     scenario: Scenario, condition: str, mode: str | None, models: Models | None = None
 ) -> RunResult:
@@ -161,7 +162,10 @@ def run_one(
     # steps are checked here, over the whole log.
     check_trajectory(
         r.signals["time"],
-        {"steering_angle": r.signals["steering_angle"], "arm joint angles": r.signals["joint_angle"]},
+        {
+            "steering_angle": r.signals["steering_angle"],
+            "arm joint angles": r.signals["joint_angle"],
+        },
     )
     r.metrics = compute_metrics(r)
     set_score(r, score_run(r))
@@ -169,15 +173,14 @@ def run_one(
 
 
 def set_score(r: RunResult, score: dict[str, Any]) -> None:
-    """Attach a pass/fail score to a run (``RunResult.score`` where sim/result.py has it)."""
-    r.score = score  # type: ignore[attr-defined]
+    """Attach a pass/fail score to a run (``RunResult.score``)."""
+    r.score = score
 
 
 def score_of(r: RunResult) -> dict[str, Any]:
     """The pass/fail score of a run: the one :func:`run_one` attached, else computed
     (``{"kind", "passed", "criteria"}``, analysis/score.py)."""
-    score = getattr(r, "score", None)
-    return score if isinstance(score, dict) else score_run(r)
+    return r.score if r.score is not None else score_run(r)
 
 
 def run(

@@ -11,6 +11,7 @@ reuse them. docs/sweeps.md describes the spec, hashing, resume and this choice.
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import logging
 import math
@@ -18,7 +19,6 @@ import os
 import re
 import socket
 import sys
-import threading
 import time
 import traceback
 import warnings
@@ -28,12 +28,17 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from humads_pin.core import stop
+from humads_pin.analysis.score import score_metrics
 from humads_pin.core.config import quote
 from humads_pin.core.errors import HumadsError, InputError
 from humads_pin.core.files import to_jsonable
-from humads_pin.core.forked import stop_signals_held
+from humads_pin.core.forked import can_fork, stop_signals_held
+from humads_pin.experiments.pool import Finished, map_runs, one_line
+from humads_pin.experiments.run import cached_keys, check_score, models_for, run_one, score_of
+from humads_pin.scenario.scenario import Scenario
 from humads_pin.scenario.sweep_spec import RunSpec, base_scenario, load_sweep_spec, plan
+from humads_pin.sim.models import Models, warm_up_compiled
+from humads_pin.sim.result import check_run_memory
 from humads_pin.store.outdir import output_folder
 from humads_pin.store.sweep import (
     PARTS_DIR,
@@ -46,47 +51,21 @@ from humads_pin.store.sweep import (
     write_plots,
 )
 
-_SCHEDULER_RE = re.compile(r"^(tcp|tls)://[^\s/:]+:\d{1,5}$")
+SCHEDULER_RE = re.compile(r"^(tcp|tls)://[^\s/:]+:\d{1,5}$")
 
 # ----------------------------------------------------------------------------- worker side --
 
-#: Per-process cache of closed_loop.Models, keyed by the scenario parts the model depends on.
-_MODELS: dict[str, Any] = {}
-_MODELS_LOCK = threading.Lock()
-_MODELS_MAX = 4
 
-
-def _models_for(scenario):
-    from humads_pin.sim.models import Models
-
-    # Models(scenario) reads the grip, the column, the simulation settings (dt) and the body.
-    key = Models.cache_key(scenario)
-    with _MODELS_LOCK:
-        if key not in _MODELS:
-            if len(_MODELS) >= _MODELS_MAX:
-                _MODELS.pop(next(iter(_MODELS)))
-            _MODELS[key] = Models(scenario)
-        return _MODELS[key]
-
-
-def _one_line(exc: BaseException) -> str:
-    return f"{type(exc).__name__}: {' '.join(str(exc).split())}"
-
-
-def run_one(scenario, condition: str, mode: str, save_signals: bool = False) -> dict[str, Any]:
-    """Simulate one run and compute its metrics (runs on a Dask worker).
+def run_record(
+    scenario: Scenario, condition: str, mode: str, save_signals: bool = False
+) -> dict[str, Any]:
+    """One run (experiments/run.py ``run_one``) as a sweep records it; runs on a forked child
+    or a Dask worker, with that process's cached models.
 
     Never raises: a failure comes back as ``status='failed'`` with a one-line ``error``.
-    Signals, when asked for, are decimated by ``simulation.log_every`` like overtake.h5.
+    Signals, when asked for, are decimated by ``simulation.log_every`` like overtake.h5; road
+    scenarios add their score to the metrics (``score_passed``, ``score_<criterion>``).
     """
-    from humads_pin.analysis.metrics import compute_metrics
-    from humads_pin.analysis.score import score_metrics
-    from humads_pin.blocks.plant import check_trajectory
-    from humads_pin.experiments.study import gains_for
-    from humads_pin.scenario.conditions import CONDITIONS
-    from humads_pin.sim.result import check_run_memory
-    from humads_pin.sim.loop import simulate
-
     out: dict[str, Any] = {
         "status": "failed",
         "error": "",
@@ -96,23 +75,13 @@ def run_one(scenario, condition: str, mode: str, save_signals: bool = False) -> 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            gains = gains_for(scenario, condition, mode)
             check_run_memory(scenario)
-            res = simulate(scenario, CONDITIONS[condition], gains, _models_for(scenario))
-            # The plant's divergence bound (every 64 steps while running), over the whole log.
-            check_trajectory(
-                res.signals["time"],
-                {
-                    "steering_angle": res.signals["steering_angle"],
-                    "arm joint angles": res.signals["joint_angle"],
-                },
-            )
-            res.metrics = compute_metrics(res)
-            res.metrics.update(score_metrics(res))  # road scenarios: pass/fail (issue 11)
+            res = run_one(scenario, condition, mode)
+            metrics = {**res.metrics, **score_metrics(res, score_of(res))}
             every = scenario.simulation.log_every
             out.update(
                 status="ok",
-                metrics=res.metrics,
+                metrics=metrics,
                 wall_time_s=res.wall_time_s,
                 sim_time_s=res.sim_time_s,
                 dt_s=res.dt_s,
@@ -123,13 +92,23 @@ def run_one(scenario, condition: str, mode: str, save_signals: bool = False) -> 
             if save_signals:
                 out["signals"] = {k: v[::every].copy() for k, v in res.signals.items()}
         except HumadsError as exc:
-            out["error"] = _one_line(exc)
+            out["error"] = one_line(exc)
         except Exception as exc:  # a bug or a library error: record it, keep the sweep going
             tb = traceback.extract_tb(exc.__traceback__)[-1]
-            out["error"] = f"{_one_line(exc)} (at {Path(tb.filename).name}:{tb.lineno})"
+            out["error"] = f"{one_line(exc)} (at {Path(tb.filename).name}:{tb.lineno})"
     out["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})[:5]
     out.setdefault("wall_time_s", time.perf_counter() - t0)
     return out
+
+
+def run_task(run: RunSpec, save_signals: bool = False) -> dict[str, Any]:
+    """:func:`run_record` of a planned run (the task the pool runs)."""
+    assert run.scenario is not None  # invalid combinations never reach the pool
+    return run_record(run.scenario, run.condition, run.mode, save_signals)
+
+
+def _task_key(run: RunSpec) -> str:
+    return f"humads-run-{run.run_id[:16]}"
 
 
 # ----------------------------------------------------------------------------- driver side --
@@ -201,7 +180,7 @@ def dask_client(workers: int | None, scheduler: str | None, n_tasks: int) -> Ite
             client = Client(scheduler, timeout="5s")
         except (OSError, TimeoutError) as exc:
             raise InputError(
-                f"--scheduler {scheduler!r}: cannot connect ({_one_line(exc)}); "
+                f"--scheduler {scheduler!r}: cannot connect ({one_line(exc)}); "
                 "allowed: the address of a running Dask scheduler"
             ) from None
         with client:
@@ -221,41 +200,40 @@ def dask_client(workers: int | None, scheduler: str | None, n_tasks: int) -> Ite
         yield client
 
 
+def _record(
+    out: Path, bar: Progress, f: Finished[RunSpec], started: float | None = None
+) -> dict[str, Any]:
+    """Write a finished run's part and count it on the bar; returns what was recorded."""
+    r = f.task
+    res = f.result
+    if res is None:  # its process died, or its Dask future failed: the time it had counts
+        res = {"status": "failed", "error": f"{f.error} (run {r.condition} {r.mode})"}
+        if started is not None:
+            res["wall_time_s"] = time.perf_counter() - started
+    write_part(out, r, res)
+    bar.update(res["status"] == "ok", f"{r.condition} {r.mode} {r.run_id[:12]}")
+    return res
+
+
 def _execute(client, runs: Sequence[RunSpec], out: Path, save_signals: bool, bar: Progress) -> int:
-    """Submit ``runs``; write each part as its result arrives. Returns the number failed."""
-    import uuid
-
-    from distributed import as_completed
-
-    tag = uuid.uuid4().hex[:8]
-    futures = {
-        client.submit(
-            run_one,
-            r.scenario,
-            r.condition,
-            r.mode,
-            save_signals,
-            key=f"humads-run-{r.run_id[:16]}-{tag}",
-            pure=False,
-        ): r
-        for r in runs
-    }
+    """Submit ``runs`` to Dask; write each part as its result arrives. Returns the number
+    failed."""
     failed = 0
-    try:
-        for fut in as_completed(futures):
-            stop.check()  # a Ctrl-C Python swallowed (io/stop.py) ends the sweep here
-            r = futures.pop(fut)
-            try:
-                res = fut.result()
-            except Exception as exc:  # the worker died (KilledWorker), cancelled, comm error
-                res = {"status": "failed", "error": _one_line(exc)}
-            fut.release()
-            write_part(out, r, res)
-            failed += res["status"] != "ok"
-            bar.update(res["status"] == "ok", f"{r.condition} {r.mode} {r.run_id[:12]}")
-    finally:
-        if futures:
-            client.cancel(list(futures))
+
+    def done(f: Finished[RunSpec]) -> None:
+        nonlocal failed
+        if f.result is None:  # KilledWorker, cancelled, comm error: its line as the error
+            f = Finished(f.task, {"status": "failed", "error": f.error})
+        failed += _record(out, bar, f)["status"] != "ok"
+
+    map_runs(
+        runs,
+        functools.partial(run_task, save_signals=save_signals),
+        done,
+        where="dask",
+        client=client,
+        key=_task_key,
+    )
     return failed
 
 
@@ -322,12 +300,13 @@ def run_sweep(
 ) -> SweepOutcome:
     """Run (or resume) the sweep of ``spec_path`` into folder ``out``."""
     t0 = time.perf_counter()
-    if scheduler is not None and not _SCHEDULER_RE.match(scheduler):
+    if scheduler is not None and not SCHEDULER_RE.match(scheduler):
         raise InputError(f"--scheduler {quote(scheduler)} is invalid: allowed: tcp://HOST:PORT")
     if workers is not None and scheduler is not None:
         raise InputError("--workers and --scheduler exclude each other: give one")
     spec = load_sweep_spec(spec_path)
     base = base_scenario(spec)
+    check_score(base)  # the score kind, before any folder or run
     runs = plan(spec, base)
     with output_folder(out, tmp_dirs=(PARTS_DIR, PLOTS_DIR)) as out_dir:
         parts = out_dir / PARTS_DIR
@@ -337,7 +316,7 @@ def run_sweep(
                 "folder whose sweep.parts is the folder of part files (or absent)"
             )
         parts.mkdir(exist_ok=True)
-        return _run_locked(
+        return run_planned(
             spec,
             base,
             runs,
@@ -369,8 +348,8 @@ def _run_here(
     """Run on this machine without Dask while the runs left are projected to take at most
     ``budget_s`` in one process; the rest is for Dask.
 
-    Each run goes to a forked child of its own, one per core at a time (``io.forked.
-    fork_each``): a plug-in that crashes its process fails its own run only, with one line
+    Each run goes to a forked child of its own, one per core at a time (``experiments/pool.py
+    ``map_runs``): a plug-in that crashes its process fails its own run only, with one line
     saying how the process died. The models of the first run are built here first, so the
     children inherit them with the compiled code. After each result the projection is the
     median simulation time of the runs done times the runs not started, plus that set-up
@@ -378,9 +357,6 @@ def _run_here(
     Each result is written as it comes, as on the Dask path. Returns the number failed and the
     runs left for Dask (all of them when this process cannot fork).
     """
-    from humads_pin.core.forked import can_fork, fork_each
-    from humads_pin.sim.models import Models
-
     if not runs or not can_fork():
         return 0, list(runs)
     keys = {r.run_id: Models.cache_key(r.scenario) for r in runs if r.scenario is not None}
@@ -388,7 +364,7 @@ def _run_here(
     first = runs[0].scenario
     if first is not None:
         with contextlib.suppress(Exception):  # a model that cannot be built: the run says why
-            _models_for(first)
+            models_for(first)
     setup_s = time.perf_counter() - t0
     walls: list[float] = []
     failed = 0
@@ -397,25 +373,17 @@ def _run_here(
 
     starts: dict[str, float] = {}
 
-    def done(r: RunSpec, res: dict[str, Any] | None, error: str) -> None:
+    def done(f: Finished[RunSpec]) -> None:
         nonlocal failed
-        if res is None:  # its process died: the time it had counts
-            res = {
-                "status": "failed",
-                "error": f"{error} (run {r.condition} {r.mode})",
-                "wall_time_s": time.perf_counter() - starts[r.run_id],
-            }
-        write_part(out, r, res)
-        walls.append(float(res.get("wall_time_s", math.inf)))
+        res = _record(out, bar, f, starts[f.task.run_id])
         failed += res["status"] != "ok"
-        bar.update(res["status"] == "ok", f"{r.condition} {r.mode} {r.run_id[:12]}")
+        walls.append(float(res.get("wall_time_s", math.inf)))
 
-    def more() -> bool:  # asked by fork_each right before it starts the next run
+    def more() -> bool:  # asked by the pool right before it starts the next run
         nonlocal n_started
-        stop.check()  # a Ctrl-C Python swallowed (io/stop.py) ends the sweep here
         if walls:
             left = runs[n_started:]
-            new_models = len({keys.get(r.run_id, "") for r in left} - set(_MODELS))
+            new_models = len({keys.get(r.run_id, "") for r in left} - cached_keys())
             go = sorted(walls)[len(walls) // 2] * len(left) + setup_s * new_models <= budget_s
         else:  # nothing timed yet: one run per core
             go = n_started < n
@@ -424,16 +392,24 @@ def _run_here(
             n_started += 1
         return go
 
-    def one(r: RunSpec) -> dict[str, Any]:
-        return run_one(r.scenario, r.condition, r.mode, save_signals)
-
-    rest = fork_each(runs, one, n, done, more)
+    rest = map_runs(
+        runs,
+        functools.partial(run_task, save_signals=save_signals),
+        done,
+        where="forked",
+        processes=n,
+        more=more,
+    )
     return failed, rest
 
 
-def _run_locked(
+def run_planned(
     spec, base, runs, out, workers, scheduler, save_signals, plots, max_runs, progress, t0
 ) -> SweepOutcome:
+    """Run the planned ``runs`` of ``spec`` (a sweep or a population) not yet done into the
+    locked folder ``out``: here in forked children while short, then (or with ``workers`` /
+    ``scheduler``) on Dask; rebuild sweep.h5 and sweep.csv whatever happens, then the plots.
+    ``t0`` is the invocation's start (``time.perf_counter``, [s])."""
     records = read_records(out, runs)
     skipped = sum(_done(records.get(r.run_id), save_signals) for r in runs)
     todo = [r for r in runs if not _done(records.get(r.run_id), save_signals)]
@@ -454,8 +430,6 @@ def _run_locked(
             else None
         )
         if any(r.scenario.simulation.engine == "compiled" for r in sims):
-            from humads_pin.sim.models import warm_up_compiled
-
             # Compile (or load numba's on-disk cache) here, before the progress bar and the
             # first task: the workers then load the cached code instead of each compiling it.
             warm_up_compiled(verbose=progress)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def column_torque(stiffness: float, damping: float, angle: float, rate: float) -> float:
     """Column torque on the wheel, T_sw = -(K_sw delta + C_sw delta_dot) (eq. 7, restoring).
 

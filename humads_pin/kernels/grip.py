@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def grip_kinematics(
     omi: np.ndarray,
     jac: np.ndarray,
@@ -68,7 +68,7 @@ def grip_kinematics(
                 out[row + 2, j] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def grip_force(
     dp: np.ndarray,
     jh: np.ndarray,
@@ -102,7 +102,7 @@ def grip_force(
         force[i] = dp[i] * -stiffness - t * damping
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def generalized_grip_force(force: np.ndarray, jrel: np.ndarray, out: np.ndarray) -> None:
     """The grips' generalised force on the joints, J_rel^T force.
 
@@ -118,7 +118,7 @@ def generalized_grip_force(force: np.ndarray, jrel: np.ndarray, out: np.ndarray)
         out[i] = t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hand_torque_on_wheel(jr: np.ndarray, force: np.ndarray, wheel: int) -> float:
     """Torque of the hands on the wheel, T_hm: each rim point receives minus the hand's force.
 
@@ -136,7 +136,7 @@ def hand_torque_on_wheel(jr: np.ndarray, force: np.ndarray, wheel: int) -> float
     return -t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def step_grip_force(
     jrel: np.ndarray,
     dv: np.ndarray,
@@ -173,7 +173,7 @@ def step_grip_force(
         out[r] = fr
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sensor_torque(
     hand_torque_step: float,
     wheel_inertia: float,

@@ -195,7 +195,7 @@ def _leaf_value(value: Any, tp: type, where: str) -> Any:
     return value
 
 
-def _round(x: float) -> float:
+def round_value(x: float) -> float:
     """12 significant digits: generated values (and so run hashes) stable across NumPy versions."""
     return float(f"{float(x):.12g}")
 
@@ -254,7 +254,7 @@ def _leaf_type(tp: Any, raw: Any, open_table: bool = False) -> Any:
     return kinds.pop() if len(kinds) == 1 and kinds <= set(_LEAF_TYPES) else tp
 
 
-def _collect(
+def collect_parameters(
     table: Mapping[str, Any], node: Any, prefix: str, where: str, root: Any = None
 ) -> list[tuple[str, type, Any]]:
     """Flatten ``[parameters]`` (quoted or TOML-dotted keys) into (dotted name, type, spec),
@@ -297,7 +297,7 @@ def _collect(
                     f"{where}: {path.rstrip('.')!r} is a table, not a parameter; "
                     f"name one of {', '.join(_level_names(cur, path)) or path + 'NAME'}"
                 )
-            out += _collect(raw, cur, path, where, root)
+            out += collect_parameters(raw, cur, path, where, root)
         else:
             leaf = _leaf_type(tp, raw, any(path.startswith(t + ".") for t in OPEN_TABLES))
             if leaf not in _LEAF_TYPES:
@@ -365,7 +365,7 @@ def _axis(name: str, tp: type, raw: Any, where: str, base_dir: Path) -> Axis:
     if num > 1 and start == stop:
         raise InputError(f"{w}: start = stop = {start!r} with num={num}; allowed: start != stop")
     gen = np.geomspace if scale == "log" else np.linspace
-    return Axis(name, tuple(_round(v) for v in gen(start, stop, num)), scale=scale)
+    return Axis(name, tuple(round_value(v) for v in gen(start, stop, num)), scale=scale)
 
 
 def _csv_path(value: str, base_dir: Path, where: str) -> str:
@@ -414,7 +414,7 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     if not isinstance(params, dict):
         raise InputError(f"{where}: parameters must be a table of dotted scenario names")
     axes, seen = [], set()
-    for name_, tp, spec in _collect(params, base, "", f"{where}: parameters"):
+    for name_, tp, spec in collect_parameters(params, base, "", f"{where}: parameters"):
         if name_ in seen:
             raise InputError(f"{where}: parameters.{name_} is given twice")
         seen.add(name_)
@@ -493,13 +493,13 @@ def canonical_hash(obj: Any) -> str:
 
 def sample_points(axes: list[Axis], sample: SampleSpec | None) -> list[dict[str, float]]:
     """The sampled axes' points, in [low, high] (log-uniform with scale = 'log')."""
+    from scipy.stats import qmc  # ~1.3 s to import: only a sampled sweep needs it
+
     if not axes:
         return [{}]
     assert sample is not None
     rng = np.random.default_rng(sample.seed)
     if sample.method == "lhs":
-        from scipy.stats import qmc
-
         try:
             engine = qmc.LatinHypercube(d=len(axes), rng=rng)
         except TypeError:  # scipy < 1.15
@@ -514,9 +514,9 @@ def sample_points(axes: list[Axis], sample: SampleSpec | None) -> list[dict[str,
             low, high = cast(float, a.low), cast(float, a.high)  # sampled axes have bounds
             if a.scale == "log":
                 lo, hi = math.log(low), math.log(high)
-                pt[a.name] = _round(math.exp(lo + x * (hi - lo)))
+                pt[a.name] = round_value(math.exp(lo + x * (hi - lo)))
             else:
-                pt[a.name] = _round(low + x * (high - low))
+                pt[a.name] = round_value(low + x * (high - low))
         pts.append(pt)
     return pts
 

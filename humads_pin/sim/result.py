@@ -44,6 +44,9 @@ class RunResult:
     metrics: dict[str, float | bool] = field(default_factory=dict)
     #: Whether the driver's hands were on the wheel.
     hands_on: bool = True
+    #: The run's pass/fail score (``{"kind", "passed", "criteria"}``, analysis/score.py), once
+    #: scored; None before.
+    score: dict[str, Any] | None = None
 
     @property
     def real_time_factor(self) -> float:

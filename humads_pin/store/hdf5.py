@@ -18,11 +18,11 @@ import platform
 import subprocess
 import sys
 from collections.abc import Mapping
-from contextlib import contextmanager
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import h5py
 import numpy as np
 
 from humads_pin.core.files import atomic_path, remove_temporaries, to_jsonable  # noqa: F401
@@ -105,8 +105,6 @@ def verify_datasets(group) -> None:
     Raises OSError naming the first damaged dataset (h5py raises OSError itself for bytes it
     cannot decompress). Datasets written without a checksum are read, not compared.
     """
-    import h5py
-
     bad: list[str] = []
 
     def visit(name, obj) -> None:
@@ -158,8 +156,6 @@ def write_hdf5(path: str | Path, tree: Mapping[str, Any], parameters: Any) -> Pa
     Mappings become groups, Signals datasets, other values attributes; ``parameters`` is stored
     as JSON in the root attribute ``parameters``.
     """
-    import h5py
-
     final = Path(path)
     with atomic_path(final) as tmp, h5py.File(tmp, "w") as f:
         for k, v in provenance().items():

@@ -87,7 +87,7 @@ def group_tree(
     log_every: int | None = None,
     signals: Mapping[str, np.ndarray] | None = None,
     joint_names: Sequence[str] | None = None,
-    nominal_joint_torque_nm: Sequence[float] | None = None,
+    nominal_joint_torque_nm: Sequence[float] | np.ndarray | None = None,
     sim_time_s: float | None = None,
     wall_time_s: float | None = None,
 ) -> dict[str, Any]:
@@ -100,9 +100,7 @@ def group_tree(
         "metrics": stored_metrics(metrics),
     }
     if signals:
-        tree["signals"] = {
-            k: Signal(v, *SIGNALS.get(k, ("", ""))) for k, v in signals.items()
-        }
+        tree["signals"] = {k: Signal(v, *SIGNALS.get(k, ("", ""))) for k, v in signals.items()}
     optional = {
         "dt_s": dt_s,
         "log_every": log_every,
@@ -183,9 +181,7 @@ def read_run(
     every = int(_attr(g, "log_every", path, what))
     dt = float(_attr(g, "dt_s", path, what))
     if not (math.isfinite(dt) and dt > 0 and every >= 1):
-        raise InputError(
-            f"{path}: run {name!r} has dt_s={dt!r}, log_every={every!r}; allowed: > 0"
-        )
+        raise InputError(f"{path}: run {name!r} has dt_s={dt!r}, log_every={every!r}; allowed: > 0")
     names = tuple(json.loads(_attr(g, "joint_names", path, what)))
     nominal = np.asarray(json.loads(_attr(g, "nominal_joint_torque_nm", path, what)), dtype=float)
     if len(names) != len(nominal) or "r_shoulder_flexion" not in names:

@@ -27,15 +27,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import h5py
+import numpy as np
+
+from humads_pin.core.forked import run_split
+from humads_pin.plots.study import COLOURS
+from humads_pin.scenario.conditions import CONDITIONS
 from humads_pin.scenario.sweep_spec import RunSpec, SweepSpec
-from humads_pin.sim.diagram import SIGNALS
-from humads_pin.store.hdf5 import (
-    Signal,
-    atomic_path,
-    provenance,
-    remove_temporaries,
-    verify_datasets,
-    write_hdf5,
+from humads_pin.store.hdf5 import atomic_path, provenance, remove_temporaries, verify_datasets
+from humads_pin.store.runs import (
+    LAYOUT_ATTR,
+    LAYOUT_VERSION,
+    group_tree,
+    layout_version,
+    read_metrics,
+    write_result_file,
 )
 
 PARTS_DIR = "sweep.parts"
@@ -69,32 +75,31 @@ def part_path(out: Path, run_id: str) -> Path:
 
 
 def write_part(out: Path, run: RunSpec, result: Mapping[str, Any]) -> Path:
-    """Write one finished run's part file atomically (``result``: see sweep.run_one)."""
+    """Write one finished run's part file atomically (``result``: see sweep.run_record): the
+    run group of every result file (store/runs.py) plus the sweep's status, error, varied
+    values, scenario, warnings and worker."""
     grp: dict[str, Any] = {
         "run_id": run.run_id,
         "status": result["status"],
         "error": result.get("error", ""),
-        "condition": run.condition,
-        "mode": run.mode,
+        **group_tree(
+            run.condition,
+            run.mode,
+            result.get("metrics", {}),
+            dt_s=result.get("dt_s"),
+            log_every=result.get("log_every"),
+            signals=result.get("signals"),
+            joint_names=result.get("joint_names"),
+            nominal_joint_torque_nm=result.get("nominal_joint_torque_nm"),
+            sim_time_s=result.get("sim_time_s"),
+            wall_time_s=result.get("wall_time_s"),
+        ),
         "parameters": {k: (int(v) if isinstance(v, bool) else v) for k, v in run.values},
-        "metrics": {
-            k: (int(v) if isinstance(v, bool) else float(v))
-            for k, v in result.get("metrics", {}).items()
-        },
         "scenario": run.scenario if run.scenario is not None else "null",
         "warnings": json.dumps(result.get("warnings", [])),
     }
-    for k in ("wall_time_s", "sim_time_s", "dt_s", "log_every", "worker"):
-        if k in result:
-            grp[k] = result[k]
-    for k in ("joint_names", "nominal_joint_torque_nm"):
-        if k in result:
-            grp[k] = list(result[k])
-    if result.get("signals"):
-        grp["signals"] = {
-            k: Signal(v, SIGNALS[k][0], SIGNALS[k][1]) if k in SIGNALS else Signal(v, "")
-            for k, v in result["signals"].items()
-        }
+    if "worker" in result:
+        grp["worker"] = result["worker"]
     params = {
         "run_id": run.run_id,
         "condition": run.condition,
@@ -102,14 +107,12 @@ def write_part(out: Path, run: RunSpec, result: Mapping[str, Any]) -> Path:
         "values": dict(run.values),
         "scenario": run.scenario,
     }
-    return write_hdf5(part_path(out, run.run_id), {"run": grp}, params)
+    return write_result_file(part_path(out, run.run_id), {"run": grp}, params)
 
 
 def read_records(out: Path, runs: Sequence[RunSpec]) -> dict[str, RunRecord]:
-    """Records of the planned runs that have a readable part file."""
-    import h5py
-    import numpy as np
-
+    """Records of the planned runs that have a readable part file. A part of a layout this
+    code cannot read (a newer humads-pin's) is refused (InputError naming its version)."""
     recs = {}
     for r in runs:
         p = part_path(out, r.run_id)
@@ -117,19 +120,15 @@ def read_records(out: Path, runs: Sequence[RunSpec]) -> dict[str, RunRecord]:
             continue
         try:
             with h5py.File(p, "r") as f:
+                layout_version(f, p)
                 g = f["run"]
                 # A part counts only if every byte of it reads back and matches its checksum.
                 verify_datasets(g)
-                # Booleans are stored as integers, every other metric as a float.
-                metrics = {
-                    k: (bool(v) if isinstance(v, np.integer) else float(v))
-                    for k, v in g["metrics"].attrs.items()
-                }
                 recs[r.run_id] = RunRecord(
                     r.run_id,
                     str(g.attrs["status"]),
                     str(g.attrs.get("error", "")),
-                    metrics,
+                    read_metrics(g),
                     float(g.attrs.get("wall_time_s", math.nan)),
                     "signals" in g,
                 )
@@ -147,13 +146,12 @@ def rebuild_combined(
 ) -> Path:
     """Write ``sweep.h5`` atomically from the verified parts (``records``) of the planned runs;
     a run without a record (no part, or a damaged one) counts as pending."""
-    import h5py
-
     final = out / COMBINED
     n = {"ok": 0, "failed": 0, "pending": 0}
     with atomic_path(final) as tmp, h5py.File(tmp, "w") as f:
         for k, v in provenance().items():
             f.attrs[k] = v
+        f.attrs[LAYOUT_ATTR] = LAYOUT_VERSION
         f.attrs["parameters"] = json.dumps(spec.describe(), sort_keys=True)
         f.attrs["spec_toml"] = spec.text
         f.attrs["spec_path"] = str(spec.path)
@@ -323,8 +321,6 @@ def write_plots(
     from metric to metric: every panel has the same lines, and building a figure costs as much
     as drawing it.
     """
-    from humads_pin.core.forked import run_split
-
     if not spec.axes:
         return []
     ok = [(r, records[r.run_id]) for r in runs if r.run_id in records and records[r.run_id].ok]
@@ -343,14 +339,14 @@ def write_plots(
 
     run_split(
         keys,
-        lambda chunk: _draw_plots(folder, spec, ok, chunk),
+        lambda chunk: draw_plots(folder, spec, ok, chunk),
         processes,
         functools.partial(remove_temporaries, folder),  # what a killed drawer left
     )
     return paths
 
 
-def _draw_plots(
+def draw_plots(
     folder: Path,
     spec: SweepSpec,
     ok: Sequence[tuple[RunSpec, RunRecord]],
@@ -364,11 +360,7 @@ def _draw_plots(
     matplotlib.use("Agg")
     import matplotlib.image
     import matplotlib.pyplot as plt
-    import numpy as np
     from matplotlib.lines import Line2D
-
-    from humads_pin.plots.study import COLOURS
-    from humads_pin.scenario.conditions import CONDITIONS
 
     points_only = any(a.sampled for a in spec.axes)
     grid_axes = [a for a in spec.axes if not a.sampled]

@@ -4,7 +4,8 @@
 
 ``PaperAds`` is the unsaturated law; the actuator (:mod:`humads_pin.blocks.ads.actuator`)
 applies the limit, the same for every assist. The ADS's reasoning (eq. 2 with the condition's
-parameters and path) runs in the closed loop and reaches the assist as ``obs.reference_steering_rad``.
+parameters and path) runs in the closed loop and reaches the assist as
+``obs.reference_steering_rad``.
 """
 
 from __future__ import annotations

@@ -1,0 +1,52 @@
+"""``run.h5`` and the figures of ``humads run``: the scored runs of one scenario on disk."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from humads_pin.analysis.metrics import lateral_error_m
+from humads_pin.plots.scenario import SCENARIO_FIGURES
+from humads_pin.sim.result import RunResult
+from humads_pin.store.hdf5 import Signal, save_figure
+from humads_pin.store.runs import run_group, run_key, write_result_file
+
+RUN_FILE = "run.h5"
+
+
+def write_runs(
+    results: Sequence[RunResult], scores: Sequence[dict[str, Any]], out: Path
+) -> list[Path]:
+    """run.h5 (every signal with its unit; road runs add the Frenet lateral error, each run
+    its score), then the figures of plots/scenario.py (after the file: plotting never loses
+    runs)."""
+    sc = results[0].scenario
+    every = sc.simulation.log_every
+    tree: dict[str, Any] = {"runs": {}, "scenario_name": sc.name, "score_kind": sc.score}
+    for r, s in zip(results, scores, strict=True):
+        group = run_group(r, every)
+        group["signals"]["lateral_error"] = Signal(
+            lateral_error_m(r)[::every],
+            "m",
+            "lateral error: y - y_ref, or on a road the offset perpendicular to the path (Frenet)",
+        )
+        tree["runs"][run_key(r)] = {
+            **group,
+            "passed": int(s["passed"]),
+            "score_json": json.dumps(s),
+        }
+    params = {
+        "scenario": sc,
+        "gains": dict(sc.modes),
+        "runs": [[r.condition, r.mode] for r in results],
+    }
+    written = [write_result_file(out / RUN_FILE, tree, params)]
+    import matplotlib.pyplot as plt
+
+    for name, fn in SCENARIO_FIGURES.items():
+        fig = fn(results)
+        written.append(save_figure(fig, out / name))
+        plt.close(fig)
+    return written
