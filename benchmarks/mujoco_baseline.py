@@ -152,7 +152,7 @@ class MujocoLoop:
         self.grid = table.spline_grid
         self.gains, self.na, self.w = gains, na, na
         self.k, self.c = plant.grip.stiffness_n_per_m, plant.grip.damping_ns_per_m
-        self.k_col, self.c_col = plant.column.stiffness_nm_per_rad, plant.column.damping_nms_per_rad
+        self.column = plant.column.vector()  # the column law's parameters (kernels/column.py)
         self.radius = plant.rim_radius_m
         self.hands = [m.body(n).id for n in HAND_FRAMES]
         self.rims = [m.body(n).id for n in RIM_FRAMES]
@@ -185,7 +185,7 @@ class MujocoLoop:
         mujoco.mj_jacBody(m, d, jr[3:6], None, rl)
         jrel, force = self.jrel, self.force
         grip_force(dp, jh, jr, v, self.k, self.c, jrel, force)  # rim on hands
-        col = column_torque(self.k_col, self.c_col, q[w], v[w])
+        col = column_torque(self.column, 0, q[w], v[w])
         # Planner: the reach saturation and the posture spline (kernels.planner).
         table, delta = self.table, q[w]
         (ea, el), (ra, rl) = table.error_reach, table.reach

@@ -7,6 +7,7 @@ compiled engine's (CompiledCore, the compiled RK4) on the same seeded random inp
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -17,7 +18,7 @@ from scipy.interpolate import CubicSpline
 
 from humads_pin.blocks.compiled import PAR, WORK, CompiledCore
 from humads_pin.blocks.controller import RELAXED, TENSE, MotionController
-from humads_pin.blocks.plant import GRIP_SCHEMES, ArmWheelPlant
+from humads_pin.blocks.plant import GRIP_SCHEMES, ArmWheelPlant, ColumnParams
 from humads_pin.blocks.vehicle import Vehicle
 from humads_pin.core.errors import InputError
 from humads_pin.kernels import bicycle, column, controller, grip, integrator, planner
@@ -149,9 +150,18 @@ def test_column_torque(engine_pairs):
     rng = np.random.default_rng(1)
     for _ in range(20):
         k, c, d, dd = rng.uniform(0, 10), rng.uniform(0, 2), rng.normal(), rng.normal()
-        assert column.column_torque(k, c, d, dd) == pytest.approx(-k * d - c * dd, rel=1e-15)
+        p = ColumnParams(k, c).vector()
+        assert column.column_torque(p, 0, d, dd) == pytest.approx(-k * d - c * dd, rel=1e-15)
+        # The law reads its vector from an offset (the compiled core's parameter vector).
+        padded = np.r_[np.full(3, np.nan), p]
+        assert column.column_torque(padded, 3, d, dd) == column.column_torque(p, 0, d, dd)
     # Restoring: the torque opposes the angle (rate 0) and the rate (angle 0).
-    assert column.column_torque(7.5, 0.9, 0.2, 0.0) < 0 < column.column_torque(7.5, 0.9, 0, -1)
+    p = ColumnParams().vector()
+    assert column.column_torque(p, 0, 0.2, 0.0) < 0 < column.column_torque(p, 0, 0, -1)
+    # The vector is laid out by ColumnParams' field names.
+    assert [n for n, _ in column.COLUMN.fields] == [
+        f.name for f in dataclasses.fields(ColumnParams)
+    ]
     _assert_engines_agree(engine_pairs, ["col"])
 
 

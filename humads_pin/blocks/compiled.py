@@ -52,7 +52,7 @@ from humads_pin.blocks.planner import PostureTable
 from humads_pin.blocks.plant import MAX_JOINT_SPEED_RADPS, ArmWheelPlant
 from humads_pin.core.errors import InputError, SimulationError
 from humads_pin.kernels import source_digest
-from humads_pin.kernels.column import column_torque
+from humads_pin.kernels.column import COLUMN, column_torque
 from humads_pin.kernels.controller import force_term, inverse_dynamics_arm, motion_acceleration
 from humads_pin.kernels.grip import (
     grip_force,
@@ -86,8 +86,7 @@ PAR = Layout(
         ("damping_step", 1),
         ("stiffness_step", 1),
         ("dt", 1),
-        ("column_k", 1),
-        ("column_c", 1),
+        ("column", COLUMN.size),
         ("wheel_inertia", 1),
         ("kp", 1),
         ("kd", 1),
@@ -219,7 +218,7 @@ def _make_core_step(kernels_digest: str) -> Any:
         grip_kinematics(omi, jac, frame_joint, frame_offset, frame_support, dp, jh, jr)
         grip_force(dp, jh, jr, v, par[_P.grip_k], par[_P.grip_c], jrel, force)
         w[_W.hand_torque] = hand_torque_on_wheel(jr, force, wi)
-        col = column_torque(par[_P.column_k], par[_P.column_c], q[wi], v[wi])
+        col = column_torque(par, _P.column, q[wi], v[wi])
         w[_W.column_torque] = col
 
         # Planner: reach saturation (PostureTable.plan) and spline (PostureTable.desired).
@@ -394,8 +393,7 @@ class CompiledCore:
         par[PAR.damping_step] = plant.damping_step
         par[PAR.stiffness_step] = plant.stiffness_step
         par[PAR.dt] = plant.dt_s
-        par[PAR.column_k] = plant.column.stiffness_nm_per_rad
-        par[PAR.column_c] = plant.column.damping_nms_per_rad
+        par[PAR.span("column")] = plant.column.vector()
         par[PAR.wheel_inertia] = plant.wheel_inertia_kgm2
         par[PAR.kp], par[PAR.kd], par[PAR.kf] = gains.kp_per_s2, gains.kd_per_s, gains.kf
         par[PAR.kgs], par[PAR.rim_radius] = gains.kgs_n_per_rad, plant.rim_radius_m

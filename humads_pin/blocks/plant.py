@@ -45,7 +45,7 @@ from humads_pin.blocks.body import (
     urdf_text,
 )
 from humads_pin.core.errors import InputError, SimulationError, check_positive, lookup
-from humads_pin.kernels.column import column_torque
+from humads_pin.kernels.column import COLUMN, column_torque
 from humads_pin.kernels.grip import (
     generalized_grip_force,
     grip_force,
@@ -82,6 +82,10 @@ class ColumnParams:
     def __post_init__(self) -> None:
         check_positive("column.stiffness_nm_per_rad", self.stiffness_nm_per_rad, allow_zero=True)
         check_positive("column.damping_nms_per_rad", self.damping_nms_per_rad, allow_zero=True)
+
+    def vector(self) -> np.ndarray:
+        """The column law's parameter vector (kernels/column.py ``COLUMN``, by field name)."""
+        return np.array([getattr(self, name) for name, _ in COLUMN.fields], dtype=float)
 
 
 #: The impedance-validation wheel has no stiffness (paper section III).
@@ -273,9 +277,9 @@ class ArmWheelPlant:
         self._dp = np.zeros(6)
         self._dp_r, self._dp_l = self._dp[0:3], self._dp[3:6]
         self._c = self.grip.damping_ns_per_m
-        self._k_col = self.column.stiffness_nm_per_rad
+        #: The column law's parameter vector (kernels/column.py COLUMN layout).
+        self._column = self.column.vector()
         self._wheel_inertia = self.wheel_inertia_kgm2
-        self._c_col = self.column.damping_nms_per_rad
         self._force = np.zeros(6)
         self._force_step = np.zeros(6)
         #: Torque of the hands on the wheel over the last step and the column sensor reading
@@ -359,7 +363,7 @@ class ArmWheelPlant:
         if not self.hands_on:
             # Hands off: the arms are not simulated (they rest), the wheel turns alone.
             self.hand_torque_on_wheel_nm = self.terms.hand_torque_nm = 0.0
-            self.column_torque_nm = column_torque(self._k_col, self._c_col, q[-1], v[-1])
+            self.column_torque_nm = column_torque(self._column, 0, q[-1], v[-1])
             return self.terms
         # CRBA in the WORLD convention fills the upper triangle of M and, on the way, the joint
         # placements and world Jacobians (tests compare with computeAllTerms).
@@ -387,7 +391,7 @@ class ArmWheelPlant:
         generalized_grip_force(force, jrel, self.grip_gen_force)
         self.hand_torque_on_wheel_nm = hand_torque_on_wheel(jr, force, self.wheel_idx)
         self.terms.hand_torque_nm = self.hand_torque_on_wheel_nm
-        self.column_torque_nm = column_torque(self._k_col, self._c_col, q[-1], v[-1])
+        self.column_torque_nm = column_torque(self._column, 0, q[-1], v[-1])
         self.terms.mass_matrix_upper = data.M
         return self.terms
 
