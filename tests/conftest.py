@@ -7,12 +7,12 @@ import shutil
 import sys
 import tempfile
 import threading
-from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
 from humads_pin.blocks.planner import PostureTable
 from humads_pin.blocks.plant import FREE_COLUMN, ArmWheelPlant, load_model
+from humads_pin.experiments.pool import end_dask_threads
 
 
 def pytest_configure(config):
@@ -27,32 +27,6 @@ def pytest_configure(config):
 def pytest_unconfigure(config):
     if getattr(config, "_humads_cache", None):
         shutil.rmtree(config._humads_cache, ignore_errors=True)
-
-
-def end_dask_threads() -> None:
-    """End the pool threads distributed keeps for the life of the process once an in-process
-    Dask scheduler or client has used them: closing the client and the cluster does not end
-    them. They are the offload executor's one "Dask-Offload" thread (any scheduler in this
-    process starts it: ``Scheduler.update_graph`` offloads the graph's materialisation, e.g.
-    when a sweep here hands its remaining runs to a local cluster) and the futures' callback
-    thread. Each pool is shut down (its idle thread ends) and replaced by a fresh one, which
-    starts no thread until it is used, so a later test can use Dask again.
-
-    Both are private attributes of distributed: if it renames them, nothing is done here and
-    ``_no_thread_outlives_its_test`` names the thread left, rather than passing silently."""
-    utils = sys.modules.get("distributed.utils")
-    offload = getattr(utils, "_offload_executor", None)
-    if isinstance(offload, ThreadPoolExecutor) and offload._threads:
-        offload.shutdown(wait=True)
-        utils._offload_executor = ThreadPoolExecutor(
-            max_workers=1, thread_name_prefix="Dask-Offload"
-        )
-    client = sys.modules.get("distributed.client")
-    future = getattr(client, "Future", None)
-    callbacks = getattr(future, "_cb_executor", None)
-    if isinstance(callbacks, ThreadPoolExecutor):
-        callbacks.shutdown(wait=True)
-        future._cb_executor = None  # made again when next needed
 
 
 #: How long a thread a test started may take to end after the test (a closed Dask client's
@@ -144,7 +118,6 @@ def scheduler():
     (exercises --scheduler; one per pytest-xdist worker), in a child process."""
     import os
     import subprocess
-    import sys
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]

@@ -260,7 +260,7 @@ def test_dask_pool_threads_are_ended_after_a_test():
     forking here until conftest's ``end_dask_threads`` ends it; Dask still works after."""
     import asyncio
 
-    from conftest import end_dask_threads
+    from humads_pin.experiments.pool import end_dask_threads
 
     utils = pytest.importorskip("distributed.utils")
 
@@ -273,3 +273,14 @@ def test_dask_pool_threads_are_ended_after_a_test():
     assert forked.can_fork(), f"threads alive: {[t.name for t in threading.enumerate()]}"
     assert asyncio.run(utils.offload(offloaded)).startswith("Dask-Offload")  # a fresh pool
     end_dask_threads()
+
+
+def test_a_local_dask_cluster_leaves_this_process_able_to_fork():
+    """The sweep's own local cluster runs its scheduler here; once it is closed, distributed's
+    idle pool threads are ended, so a later sweep in the same process (a notebook) still runs
+    its short work in forked children instead of being sent to Dask."""
+    from humads_pin.experiments.sweep import dask_client
+
+    with dask_client(1, None, 1) as client:
+        assert client.submit(sum, [1, 2]).result() == 3
+    assert forked.can_fork(), [t.name for t in threading.enumerate()]

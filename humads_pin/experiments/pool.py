@@ -18,8 +18,10 @@ already handed to ``on_done``.
 from __future__ import annotations
 
 import pickle
+import sys
 import uuid
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
@@ -203,3 +205,32 @@ def map_runs(
     if where == "forked" and not can_fork():
         where = "here"
     return STARTERS[where](tasks, fn, on_done, max(1, processes), more, client, key)
+
+
+def end_dask_threads() -> None:
+    """End the pool threads distributed keeps for the life of the process once an in-process
+    Dask scheduler or client has used them: closing the client and the cluster does not end
+    them. They are the offload executor's one "Dask-Offload" thread (any scheduler in this
+    process starts it: ``Scheduler.update_graph`` offloads the graph's materialisation, e.g.
+    when a sweep here hands its remaining runs to a local cluster) and the futures' callback
+    thread. Each pool is shut down (its idle thread ends) and replaced by a fresh one, which
+    starts no thread until it is used, so Dask still works here afterwards.
+
+    A thread left alive would make ``core.forked.can_fork`` false for the rest of the process,
+    so later sweeps here (a notebook's second sweep, say) would go to Dask and figures would be
+    drawn serially; the sweep calls this after closing its own local cluster. Both pools are
+    private attributes of distributed: if it renames them, nothing is done (the tests'
+    ``_no_thread_outlives_its_test`` then names the thread left)."""
+    utils: Any = sys.modules.get("distributed.utils")
+    offload = getattr(utils, "_offload_executor", None)
+    if isinstance(offload, ThreadPoolExecutor) and offload._threads:
+        offload.shutdown(wait=True)
+        utils._offload_executor = ThreadPoolExecutor(
+            max_workers=1, thread_name_prefix="Dask-Offload"
+        )
+    client: Any = sys.modules.get("distributed.client")
+    future: Any = getattr(client, "Future", None)
+    callbacks = getattr(future, "_cb_executor", None)
+    if isinstance(callbacks, ThreadPoolExecutor):
+        callbacks.shutdown(wait=True)
+        future._cb_executor = None  # made again when next needed

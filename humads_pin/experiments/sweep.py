@@ -33,7 +33,7 @@ from humads_pin.core.config import quote
 from humads_pin.core.errors import HumadsError, InputError
 from humads_pin.core.files import to_jsonable
 from humads_pin.core.forked import can_fork, stop_signals_held
-from humads_pin.experiments.pool import Finished, map_runs, one_line
+from humads_pin.experiments.pool import Finished, end_dask_threads, map_runs, one_line
 from humads_pin.experiments.run import cached_keys, check_score, models_for, run_one, score_of
 from humads_pin.scenario.scenario import Scenario
 from humads_pin.scenario.sweep_spec import RunSpec, base_scenario, load_sweep_spec, plan
@@ -187,17 +187,22 @@ def dask_client(workers: int | None, scheduler: str | None, n_tasks: int) -> Ite
             yield client
         return
     n = max(1, min(workers or os.cpu_count() or 1, n_tasks))
-    with (
-        LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-        ) as cluster,
-        Client(cluster) as client,
-    ):
-        yield client
+    try:
+        with (
+            LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            ) as cluster,
+            Client(cluster) as client,
+        ):
+            yield client
+    finally:
+        # The cluster's scheduler ran in this process: end distributed's idle pool threads, or
+        # no later work here could fork (core/forked.py can_fork).
+        end_dask_threads()
 
 
 def _record(
