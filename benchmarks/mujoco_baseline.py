@@ -34,16 +34,7 @@ import pinocchio as pin
 from _common import header
 
 from humads_pin.blocks.body import HAND_FRAMES, RIM_FRAMES, WHEEL_JOINT, urdf_dir
-from humads_pin.blocks.compiled import (
-    OUT_COLUMN_TORQUE,
-    OUT_HAND_TORQUE,
-    OUT_PLANNED,
-    OUT_SENSOR,
-    OUT_TAU,
-    CompiledCore,
-    output_size,
-    warm_up,
-)
+from humads_pin.blocks.compiled import OUTPUT, CompiledCore, warm_up
 from humads_pin.blocks.controller import TENSE, DriverGains, MotionController
 from humads_pin.blocks.planner import PostureTable
 from humads_pin.blocks.plant import ArmWheelPlant, load_model
@@ -227,17 +218,22 @@ class MujocoCore(MujocoLoop):
 
     def __init__(self, *args) -> None:
         super().__init__(*args)
-        self.outputs = np.zeros(output_size(self.na))  # the engine contract (plant/compiled.py)
+        self.outputs = np.zeros(OUTPUT.size)  # the engine contract (blocks/compiled.py OUTPUT)
+
+    def hold_cabin_motion(self, motion) -> None:
+        """No cabin loads on this engine (its factory refuses them)."""
 
     def step(self, r0: float, r1: float, r2: float, wheel_torque_nm: float) -> None:
         super().step(r0, r1, r2, wheel_torque_nm)
         p, d, perm, na, out = self.plant, self.d, self.perm, self.na, self.outputs
         p.q[:], p.v[:] = d.qpos[perm], d.qvel[perm]
-        out[OUT_HAND_TORQUE], out[OUT_COLUMN_TORQUE] = self.hand_torque_nm, self.column_torque_nm
-        out[OUT_PLANNED], out[OUT_SENSOR] = self.planned_rad, self.sensor_torque_nm
-        out[OUT_TAU : OUT_TAU + na] = self.tau[perm[:na]]
-        out[OUT_TAU + na : OUT_TAU + 2 * na] = self.q_d[perm[:na]]
-        out[OUT_TAU + 2 * na :] = self.hand_force
+        out[OUTPUT.driver_torque] = self.hand_torque_nm
+        out[OUTPUT.column_torque] = self.column_torque_nm
+        out[OUTPUT.steering_ref_driver] = self.planned_rad
+        out[OUTPUT.sensor_torque] = self.sensor_torque_nm
+        out[OUTPUT.span("joint_torque")] = self.tau[perm[:na]]
+        out[OUTPUT.span("joint_angle_desired")] = self.q_d[perm[:na]]
+        out[OUTPUT.span("hand_force")] = self.hand_force
 
 
 def closed_loop_rtfs(model, m, repeats: int) -> None:
@@ -245,21 +241,18 @@ def closed_loop_rtfs(model, m, repeats: int) -> None:
     arm-wheel engines, the 8 hands-on runs of the paper's study, interleaved."""
     import dataclasses
 
+    from humads_pin.blocks.arm import ARM_ENGINES
     from humads_pin.scenario.conditions import CONDITIONS, STUDY_CONDITIONS
     from humads_pin.scenario.scenario import load_scenario
     from humads_pin.sim.loop import simulate
     from humads_pin.sim.models import Models
 
-    try:  # the engine registry: blocks/arm.py, factories (plant, table, gains, cabin)
-        from humads_pin.blocks.arm import ARM_ENGINES
+    def mujoco_engine(plant, table, gains, cabin=None) -> MujocoCore:
+        if cabin is not None:  # MuJoCo's model here is fixed-base: no cabin motion
+            raise ValueError("the MuJoCo baseline engine has no cabin loads")
+        return MujocoCore(m, plant, table, gains)
 
-        ARM_ENGINES["mujoco"] = lambda plant, table, gains, cabin=None: MujocoCore(
-            m, plant, table, gains
-        )
-    except ImportError:  # the registry's earlier home
-        from humads_pin.scenario.scenario import ENGINES  # type: ignore[attr-defined]
-
-        ENGINES["mujoco"] = lambda plant, table, gains: MujocoCore(m, plant, table, gains)
+    ARM_ENGINES["mujoco"] = mujoco_engine  # factories: (plant, table, gains, cabin)
     base = load_scenario()
     models = Models(base)
     scen = {

@@ -16,7 +16,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
-from humads_pin.blocks.compiled import PAR, WORK, CompiledCore
+from humads_pin.blocks.compiled import OUTPUT, PAR, WORK, CompiledCore
 from humads_pin.blocks.controller import RELAXED, TENSE, MotionController
 from humads_pin.blocks.plant import GRIP_SCHEMES, ArmWheelPlant, ColumnParams
 from humads_pin.blocks.vehicle import Vehicle
@@ -142,7 +142,12 @@ def test_layout_offsets_are_consecutive():
         ends = [layout.span(n) for n, _ in layout.fields]
         assert ends[0].start == 0 and ends[-1].stop == layout.size
         assert all(a.stop == b.start for a, b in zip(ends, ends[1:], strict=False))
-    assert (WORK.hand_torque, WORK.tau) == (0, 8)  # the outputs row of earlier versions
+    # The outputs row is the start of the work vector, its fields named as the diagram's signals.
+    assert WORK.fields[: len(OUTPUT.fields)] == OUTPUT.fields
+    from humads_pin.sim.diagram import SIGNAL_BY_NAME
+
+    for name in ("driver_torque", "column_torque", "sensor_torque", "joint_torque"):
+        assert name in SIGNAL_BY_NAME and OUTPUT.span(name).stop <= OUTPUT.size
 
 
 # -- column (eq. 7) ----------------------------------------------------------------------------
@@ -454,3 +459,30 @@ def test_bicycle_rates_and_rk4():
     assert ay[0] == ay[1]
     fyf, fyr = bicycle.tyre_forces(*vs[0].state[3:6], 0.1 / 16.0, *p[:4])
     assert ay[0] == pytest.approx((fyf + fyr + 30.0) / vs[0].params.mass_kg, rel=1e-15)
+
+
+# -- ADS (eq. 9) and the actuator's limit ------------------------------------------------------
+def test_eq9_and_the_limit():
+    from humads_pin.kernels.ads import eq9_torque, saturate
+
+    assert eq9_torque(10.0, 0.3, 0.1) == pytest.approx(-2.0)
+    assert eq9_torque(10.0, 0.1, 0.3) == pytest.approx(2.0)  # pulls towards the reference
+    assert saturate(2.0, 5.0) == (2.0, False)
+    assert saturate(7.0, 5.0) == (5.0, True) and saturate(-7.0, 5.0) == (-5.0, True)
+    assert saturate(5.0, 5.0) == (5.0, True)  # at the limit counts as saturated
+
+
+def test_every_assist_uses_the_one_eq9():
+    """The paper's assist, its fast path in the actuator and the yielding assist at full
+    authority give the same torque for the same observation."""
+    from humads_pin.blocks.ads.actuator import SteeringActuator
+    from humads_pin.blocks.ads.paper import PaperAds
+    from humads_pin.blocks.ads.protocol import AdsObservation
+    from humads_pin.blocks.ads.yielding import YieldingAds
+
+    obs = AdsObservation(0.0, 0.05, 0.0, 0.0, 0, 0, 0, 0, 20.0, 0, 0.02)
+    paper = PaperAds(10.0)
+    act = SteeringActuator(paper, 5.0)
+    y = YieldingAds(gain_nm_per_rad=10.0)
+    y.reset(None)
+    assert paper.torque(obs) == act.paper_torque(0.05, 0.02) == act.torque(obs) == y.torque(obs)

@@ -3,7 +3,7 @@
 A scenario names its kind in ``score = "..."``; :func:`score_run` returns a JSON-ready dict
 ``{"kind", "passed", "criteria": {name: {"value", "unit", "limit", "passed", "description"}}}``.
 A criterion with ``limit`` None is reported, not judged (``passed`` None). Limits and their
-sources sit in the dataclasses they come from (vehicle/iso3888.py ``LaneSupportLimits``) or in
+sources sit in the dataclasses they come from (blocks/iso3888.py ``LaneSupportLimits``) or in
 :class:`ScoreLimits`; docs/road.md explains each.
 """
 
@@ -71,7 +71,7 @@ def _window(run: RunResult, t: np.ndarray) -> np.ndarray:
 def score_overtake(run: RunResult) -> dict[str, dict[str, Any]]:
     """The paper's overtaking: peak lateral error against the room the body has in its lane,
     (lane width - vehicle width) / 2 (ESTIMATE criterion: the body never leaves the lane it
-    is meant to be in; lane 3.5 m, vehicle/road.py)."""
+    is meant to be in; lane 3.5 m, blocks/road.py)."""
     err = run.metrics["peak_lateral_error_m"]
     limit = 0.5 * (DEFAULT_LANE_WIDTH_M - run.scenario.vehicle.width_m)
     return {

@@ -2,11 +2,12 @@
 
 Every engine advances the driver's arms and the wheel by one physics step under the driver's
 steering reference and the ADS torque, and leaves the step's outputs in one row, ``outputs``,
-laid out as :data:`OUTPUT_COLUMNS` says (the compiled core's layout, blocks/compiled.py). The
+laid out as blocks/compiled.py ``OUTPUT`` says (:func:`output_columns` maps it to the
+diagram's signals). The
 closed loop copies that row into its log and reads nothing else, so it has no engine branch:
 
-- :class:`ReferenceArm`: the readable blocks, one call each (blocks/plant.py, planner.py,
-  controller.py);
+- :class:`ReferenceArm`: the blocks one call each, on the same kernels (blocks/plant.py,
+  planner.py, controller.py);
 - :class:`CompiledArm`: the same step in one numba call (blocks/compiled.py), equal to 1e-9;
 - :class:`HandsOffArm`: the hands off the rim, the arms resting in the nominal posture, the
   wheel turning alone (the ``ads_only`` condition).
@@ -23,16 +24,8 @@ from typing import Protocol
 
 import numpy as np
 
-from humads_pin.blocks.cabin import CabinLoads
-from humads_pin.blocks.compiled import (
-    OUT_COLUMN_TORQUE,
-    OUT_HAND_TORQUE,
-    OUT_PLANNED,
-    OUT_SENSOR,
-    OUT_TAU,
-    CompiledCore,
-    output_size,
-)
+from humads_pin.blocks.cabin import CabinLoads, CabinMotion
+from humads_pin.blocks.compiled import OUTPUT, CompiledCore
 from humads_pin.blocks.controller import DriverGains, MotionController
 from humads_pin.blocks.planner import PostureTable
 from humads_pin.blocks.plant import ArmWheelPlant
@@ -47,21 +40,28 @@ __all__ = [
 ]
 
 
-def output_columns(n_arm: int) -> dict[str, slice]:
-    """Signal name (sim/diagram.py) -> columns of an engine's ``outputs`` row [units there]."""
-    na = n_arm
-    one = {
-        "driver_torque": OUT_HAND_TORQUE,
-        "column_torque": OUT_COLUMN_TORQUE,
-        "steering_ref_driver": OUT_PLANNED,
-        "sensor_torque": OUT_SENSOR,
+def output_columns() -> dict[str, slice]:
+    """Logged signal (sim/diagram.py) -> its columns in an engine's ``outputs`` row
+    (blocks/compiled.py ``OUTPUT``, whose fields are named as the signals; the hands' forces
+    are stacked right then left)."""
+    cols = {
+        name: OUTPUT.span(name)
+        for name in (
+            "driver_torque",
+            "column_torque",
+            "steering_ref_driver",
+            "sensor_torque",
+            "joint_torque",
+            "joint_angle_desired",
+        )
     }
-    cols = {k: slice(i, i + 1) for k, i in one.items()}
-    cols["joint_torque"] = slice(OUT_TAU, OUT_TAU + na)
-    cols["joint_angle_desired"] = slice(OUT_TAU + na, OUT_TAU + 2 * na)
-    cols["right_hand_force_world"] = slice(OUT_TAU + 2 * na, OUT_TAU + 2 * na + 3)
-    cols["left_hand_force_world"] = slice(OUT_TAU + 2 * na + 3, OUT_TAU + 2 * na + 6)
+    hands = OUTPUT.span("hand_force")
+    cols["right_hand_force_world"] = slice(hands.start, hands.start + 3)
+    cols["left_hand_force_world"] = slice(hands.start + 3, hands.stop)
     return cols
+
+
+_O = OUTPUT
 
 
 class ArmEngine(Protocol):
@@ -78,9 +78,14 @@ class ArmEngine(Protocol):
         torque on the column [N m]."""
         ...
 
+    def hold_cabin_motion(self, motion: CabinMotion | None) -> None:
+        """Hold the cabin's motion (the diagram's ``cabin_motion``) over the next outer step;
+        None: no cabin loads."""
+        ...
+
 
 class ReferenceArm:
-    """Planner, controller and plant as separate readable blocks (module docstring).
+    """Planner, controller and plant as separate blocks, one call each (module docstring).
 
     Args:
         plant: the arm-wheel plant, hands on the rim.
@@ -99,11 +104,14 @@ class ReferenceArm:
         self.plant, self.table, self.cabin = plant, table, cabin
         self.controller = MotionController(gains, plant.n_arm)
         plant.cabin_loads = cabin is not None
-        na = plant.n_arm
-        self.outputs = np.zeros(output_size(na))
-        o = self.outputs
-        self._tau, self._q_d = o[OUT_TAU : OUT_TAU + na], o[OUT_TAU + na : OUT_TAU + 2 * na]
-        self._force = o[OUT_TAU + 2 * na : OUT_TAU + 2 * na + 6]
+        self.outputs = o = np.zeros(_O.size)
+        self._tau, self._q_d = o[_O.span("joint_torque")], o[_O.span("joint_angle_desired")]
+        self._force = o[_O.span("hand_force")]
+
+    def hold_cabin_motion(self, motion: CabinMotion | None) -> None:
+        """Hold the cabin's motion over the next outer step (:class:`ArmEngine`)."""
+        if motion is not None and self.cabin is not None:
+            self.cabin.set_motion(motion)
 
     def step(self, d_raw: float, d_raw_dot: float, d_raw_ddot: float, t_ads: float) -> None:
         """One physics step (:class:`ArmEngine`)."""
@@ -115,11 +123,11 @@ class ReferenceArm:
         q_d, v_d, a_d = table.desired(*d_plan)
         tau = self.controller.torque(terms, q_d, v_d, a_d, d_plan[0])
         # The start of the step, logged before advance() refreshes the plant's arrays.
-        out[OUT_HAND_TORQUE], out[OUT_COLUMN_TORQUE] = terms.hand_torque_nm, plant.column_torque_nm
-        out[OUT_PLANNED] = d_plan[0]
+        out[_O.driver_torque], out[_O.column_torque] = terms.hand_torque_nm, plant.column_torque_nm
+        out[_O.steering_ref_driver] = d_plan[0]
         self._tau[:], self._q_d[:], self._force[:] = tau, q_d, terms.hand_force
         plant.advance(tau, t_ads)
-        out[OUT_SENSOR] = plant.sensor_torque_nm
+        out[_O.sensor_torque] = plant.sensor_torque_nm
 
 
 class CompiledArm:
@@ -148,6 +156,11 @@ class CompiledArm:
             self.core.step if cabin is None else self._step_with_cabin
         )
 
+    def hold_cabin_motion(self, motion: CabinMotion | None) -> None:
+        """Hold the cabin's motion over the next outer step (:class:`ArmEngine`)."""
+        if motion is not None and self.cabin is not None:
+            self.cabin.set_motion(motion)
+
     def _step_with_cabin(
         self, d_raw: float, d_raw_dot: float, d_raw_ddot: float, t_ads: float
     ) -> None:
@@ -172,19 +185,22 @@ class HandsOffArm:
         if plant.hands_on:
             raise ValueError("HandsOffArm needs a plant built with hands_on=False")
         self.plant = plant
-        na = plant.n_arm
-        self.outputs = np.zeros(output_size(na))
-        self.outputs[OUT_TAU : OUT_TAU + na] = nominal_torque_nm
-        self.outputs[OUT_TAU + na : OUT_TAU + 2 * na] = table.q_nominal
+        self.outputs = np.zeros(_O.size)
+        self.outputs[_O.span("joint_torque")] = nominal_torque_nm
+        self.outputs[_O.span("joint_angle_desired")] = table.q_nominal
+        self._tau = self.outputs[_O.span("joint_torque")]
+
+    def hold_cabin_motion(self, motion: CabinMotion | None) -> None:
+        """Nothing: with the hands off the cabin's motion does not reach the arms' simulation."""
 
     def step(self, d_raw: float, d_raw_dot: float, d_raw_ddot: float, t_ads: float) -> None:
         """One physics step (:class:`ArmEngine`); the driver's reference is only logged."""
         plant, out = self.plant, self.outputs
         plant.compute()
-        out[OUT_HAND_TORQUE], out[OUT_COLUMN_TORQUE] = 0.0, plant.column_torque_nm
-        out[OUT_PLANNED] = d_raw
-        plant.advance(out[OUT_TAU : OUT_TAU + plant.n_arm], t_ads)
-        out[OUT_SENSOR] = plant.sensor_torque_nm
+        out[_O.driver_torque], out[_O.column_torque] = 0.0, plant.column_torque_nm
+        out[_O.steering_ref_driver] = d_raw
+        plant.advance(self._tau, t_ads)
+        out[_O.sensor_torque] = plant.sensor_torque_nm
 
 
 #: Hands-on arm engines by ``simulation.engine`` name: factory

@@ -281,7 +281,7 @@ def check_anthropometry(stature_m: float, mass_kg: float, sex: str) -> None:
 
 
 #: Steering angles over which a scaled driver must reach the rim as the bundled one does [deg]:
-#: the posture table's range (driver/planner.py, PlannerParams.grid_*_rad).
+#: the posture table's range (blocks/planner.py, PlannerParams.grid_*_rad).
 REACH_RANGE_DEG = 100.0
 
 

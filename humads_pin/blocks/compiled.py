@@ -108,23 +108,32 @@ PAR = Layout(
     )
 )
 
-#: The work vector: the outputs of a step first (the ``outputs`` row, layout OUT_*), then
-#: scratch. Scalars: T_hm at the start of the step, column torque, planned angle and its two
-#: time derivatives, T_hm over the step, the column sensor [N m, N m, rad, rad/s, rad/s^2,
-#: N m, N m]; one spare slot keeps the row layout of earlier versions (tau at 8).
-WORK = Layout(
+#: The outputs of a step, the ``outputs`` row of every arm engine (blocks/arm.py): the first
+#: fields of the work vector, named as the diagram's signals (sim/diagram.py) where they are
+#: logged. Values of the start of the step, except the step's own T_hm and sensor: T_hm
+#: [N m], the column torque [N m], the planned angle [rad] and its two time derivatives
+#: [rad/s, rad/s^2], T_hm over the step [N m], the column sensor [N m], the arm joint torques
+#: [N m] and desired angles [rad], and the rim's forces on the hands [N] (world frame, rows 0-2
+#: the right hand, 3-5 the left, as the grip kernels stack them).
+OUTPUT = Layout(
     (
-        ("hand_torque", 1),
+        ("driver_torque", 1),
         ("column_torque", 1),
-        ("planned", 1),
+        ("steering_ref_driver", 1),
         ("planned_rate", 1),
         ("planned_accel", 1),
         ("hand_torque_step", 1),
-        ("sensor", 1),
-        ("spare", 1),
-        ("tau", NA),
-        ("q_d", NA),
+        ("sensor_torque", 1),
+        ("joint_torque", NA),
+        ("joint_angle_desired", NA),
         ("hand_force", 6),
+    )
+)
+
+#: The work vector: the outputs (:data:`OUTPUT`), then scratch.
+WORK = Layout(
+    (
+        *OUTPUT.fields,
         # scratch
         ("jh", 6 * NV),
         ("jr", 6 * NV),
@@ -142,19 +151,6 @@ WORK = Layout(
 )
 _P = PAR.offsets
 _W = WORK.offsets
-
-#: Layout of a core's ``outputs`` row (the engine contract the closed loop logs in one copy):
-#: scalars at these indices, then tau (n_arm), q_d (n_arm) and the hand forces (6) from
-#: OUT_TAU on. Values of the start of the step, except the sensor (of the step itself).
-OUT_HAND_TORQUE, OUT_COLUMN_TORQUE, OUT_PLANNED, OUT_SENSOR, OUT_TAU = (
-    WORK.hand_torque, WORK.column_torque, WORK.planned, WORK.sensor, WORK.tau,
-)  # fmt: skip
-
-
-def output_size(n_arm: int) -> int:
-    """Length of a core's ``outputs`` row for ``n_arm`` arm joints."""
-    return WORK.tau + 2 * n_arm + 6
-
 
 #: Return codes of the compiled step (positive values are LAPACK-style Cholesky failures).
 _RC_OK = 0
@@ -195,8 +191,8 @@ def _make_core_step(kernels_digest: str) -> Any:
         """One step from (q, v); updates q, v in place and fills W. Returns a ``_RC_*`` code."""
         _ = kernels_digest  # part of the cache key only
         wi = NV - 1
-        tau = w[_W.tau : _W.tau + NA]
-        q_d = w[_W.q_d : _W.q_d + NA]
+        tau = w[_W.joint_torque : _W.joint_torque + NA]
+        q_d = w[_W.joint_angle_desired : _W.joint_angle_desired + NA]
         force = w[_W.hand_force : _W.hand_force + 6]
         jh = w[_W.jh : _W.jh + 6 * NV].reshape((6, NV))
         jr = w[_W.jr : _W.jr + 6 * NV].reshape((6, NV))
@@ -217,7 +213,7 @@ def _make_core_step(kernels_digest: str) -> Any:
         # Grip kinematics, forces, T_hm and the column torque at the start of the step.
         grip_kinematics(omi, jac, frame_joint, frame_offset, frame_support, dp, jh, jr)
         grip_force(dp, jh, jr, v, par[_P.grip_k], par[_P.grip_c], jrel, force)
-        w[_W.hand_torque] = hand_torque_on_wheel(jr, force, wi)
+        w[_W.driver_torque] = hand_torque_on_wheel(jr, force, wi)
         col = column_torque(par, _P.column, q[wi], v[wi])
         w[_W.column_torque] = col
 
@@ -226,7 +222,7 @@ def _make_core_step(kernels_digest: str) -> Any:
             d_raw, d_raw_dot, d_raw_ddot, q[wi], v[wi],
             par[_P.error_start], par[_P.error_limit], par[_P.reach_start], par[_P.reach_limit],
         )  # fmt: skip
-        w[_W.planned], w[_W.planned_rate], w[_W.planned_accel] = d_r, d_r_dot, d_r_ddot
+        w[_W.steering_ref_driver], w[_W.planned_rate], w[_W.planned_accel] = d_r, d_r_dot, d_r_ddot
         ii, xx = spline_interval(d_r, par[_P.spline_x0], par[_P.spline_h], int(par[_P.spline_n]))
         if ii < 0:
             return _RC_TABLE
@@ -256,7 +252,7 @@ def _make_core_step(kernels_digest: str) -> Any:
         step_grip_force(jrel, dv, v, force, par[_P.damping_step], stiffness_step, f_step)
         ths = hand_torque_on_wheel(jr, f_step, wi)
         w[_W.hand_torque_step] = ths
-        w[_W.sensor] = sensor_torque(
+        w[_W.sensor_torque] = sensor_torque(
             ths, par[_P.wheel_inertia], dv[wi], dt, par[_P.cabin] * f_cab[wi]
         )
         if step_no % 64 == 0 and not state_within_bounds(q, v, par[_P.max_speed]):
@@ -418,15 +414,16 @@ class CompiledCore:
         self._advance_clock = plant.advance_clock  # bound once: called every step
         self._coef = np.array(table.spline_coefficients, dtype=np.float64, order="C")
         self._w = np.zeros(WORK.size)
-        self.tau = self._w[WORK.span("tau")]
-        self.q_d = self._w[WORK.span("q_d")]
+        self.tau = self._w[WORK.span("joint_torque")]
+        self.q_d = self._w[WORK.span("joint_angle_desired")]
         self.hand_force = self._w[WORK.span("hand_force")]
         #: The scalar outputs as one live array, for cheap logging (the properties below read
         #: it): T_hm at the start of the step, column torque, planned angle, its rate and
         #: acceleration, T_hm over the step, sensor [N m, N m, rad, rad/s, rad/s^2, N m, N m].
-        self.scalars = self._w[: WORK.spare]
-        #: Every output of the step as one live row, layout OUT_* (the closed loop copies it).
-        self.outputs = self._w[: output_size(na)]
+        self.scalars = self._w[: WORK.joint_torque]
+        #: Every output of the step as one live row, layout :data:`OUTPUT` (the closed loop
+        #: copies it).
+        self.outputs = self._w[: OUTPUT.size]
         views = _live_views(data, model.njoints)
         self.live = views is not None and self._views_are_live(views)
         if views is not None and self.live:
@@ -539,7 +536,7 @@ class CompiledCore:
     @property
     def hand_torque_nm(self) -> float:
         """Torque of the hands on the wheel at the start of the step, T_hm [N m]."""
-        return float(self._w[WORK.hand_torque])
+        return float(self._w[WORK.driver_torque])
 
     @property
     def column_torque_nm(self) -> float:
@@ -549,7 +546,7 @@ class CompiledCore:
     @property
     def planned_rad(self) -> float:
         """The angle the planner planned for (after the reach saturation) [rad]."""
-        return float(self._w[WORK.planned])
+        return float(self._w[WORK.steering_ref_driver])
 
     @property
     def planned_rates(self) -> tuple[float, float]:
@@ -564,4 +561,4 @@ class CompiledCore:
     @property
     def sensor_torque_nm(self) -> float:
         """Column sensor reading of the step, T_hm - J_w dd(delta) [N m]."""
-        return float(self._w[WORK.sensor])
+        return float(self._w[WORK.sensor_torque])

@@ -64,3 +64,27 @@ class CrosswindGust:
         """(lateral force [N], yaw moment [N m]) at ``distance_m`` [m] travelled."""
         e = self.envelope(distance_m)
         return e * self.lateral_force_n, e * self.yaw_moment_nm
+
+
+class NoLoads:
+    """The loads block when nothing but the tyres acts on the car (the paper)."""
+
+    def loads(self, arc_length_m: float) -> tuple[float, float]:
+        """(lateral force [N], yaw moment [N m]) on the car at ``arc_length_m`` [m]: none."""
+        return 0.0, 0.0
+
+
+class GustAlongPath:
+    """The loads block of a road with a gust: its loads at the car's arc length now.
+
+    Args:
+        gust: the gust (its stretch measured along the path from its start).
+    """
+
+    def __init__(self, gust: CrosswindGust) -> None:
+        self.gust = gust
+
+    def loads(self, arc_length_m: float) -> tuple[float, float]:
+        """(lateral force [N], yaw moment [N m]) on the car at ``arc_length_m`` [m] along the
+        driver's path (the diagram's ``arc_length``, from the driver's reasoning)."""
+        return self.gust.loads(arc_length_m)

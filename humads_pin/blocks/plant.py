@@ -289,7 +289,7 @@ class ArmWheelPlant:
         self._rhs = np.zeros(self.nv)
         self._a_mat = np.zeros((self.nv, self.nv))
         self._dv = np.zeros(self.nv)
-        #: Generalized cabin inertial force f_cabin on every joint [N m] (plant/cabin.py), added
+        #: Generalized cabin inertial force f_cabin on every joint [N m] (blocks/cabin.py), added
         #: to the step's right-hand side when ``cabin_loads`` is True (set by the closed loop).
         self.cabin_gen_force = np.zeros(self.nv)
         self.cabin_loads = False

@@ -166,7 +166,7 @@ ADS_CONFLICT_II_PARAMS = ReasoningParams(steering_gain_rad_per_m=1.5, steering_d
 
 
 class PathDeviation(Protocol):
-    """What a path-based reference gives the reasoning (study/road_reference.py)."""
+    """What a path-based reference gives the reasoning (blocks/road_reference.py)."""
 
     def deviation(
         self,
@@ -242,7 +242,7 @@ class TaskReasoning:
         frozen_steering_rad: float | None = None,
     ) -> None:
         self.params = params
-        # Road scenarios (study/road_reference.py): eq. 2 on a path and eq. 1 along its arc
+        # Road scenarios (blocks/road_reference.py): eq. 2 on a path and eq. 1 along its arc
         # length; None keeps the time-based reference of the overtaking study.
         self._path = path
         # A distracted driver: the steering command stays at this value [rad] (None: eq. 2).

@@ -410,10 +410,10 @@ class TimeReference(Protocol):
 
 class RunReference:
     """The reference block of one run (sim/diagram.py ``reference``): the schedule sampled on
-    the outer grid, the car's start, the reasonings' paths and the loads on the car.
+    the outer grid, the car's start and the reasonings' paths.
 
     This implementation is the paper's time-based overtaking reference: no path (eq. 2 compares
-    the gaze point with y_ref(t + T_p)), no loads, the car starting on the trace.
+    the gaze point with y_ref(t + T_p)), the car starting on the trace.
     ``blocks/road_reference.py`` has the road implementation with the same interface.
 
     Args:
@@ -452,7 +452,3 @@ class RunReference:
     def ads_path(self, conflicting: bool) -> PathDeviation | None:
         """The ADS's path for eq. 2, or None (the time-based reference)."""
         return None
-
-    def loads(self) -> tuple[float, float]:
-        """(lateral force [N], yaw moment [N m]) on the car now: none on this reference."""
-        return 0.0, 0.0

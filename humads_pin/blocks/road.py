@@ -85,7 +85,7 @@ class Straight:
         lane_width_m: Lane width [m] on this segment; None uses the path's width.
     """
 
-    #: Its ``type`` in ``[[road.segments]]`` (and in stored JSON, io/hdf5.to_jsonable).
+    #: Its ``type`` in ``[[road.segments]]`` (and in stored JSON, core/files.to_jsonable).
     JSON_TYPE: ClassVar[str] = "straight"
 
     length_m: float
@@ -117,7 +117,7 @@ class Arc:
         lane_width_m: Lane width [m] on this segment; None uses the path's width.
     """
 
-    #: Its ``type`` in ``[[road.segments]]`` (and in stored JSON, io/hdf5.to_jsonable).
+    #: Its ``type`` in ``[[road.segments]]`` (and in stored JSON, core/files.to_jsonable).
     JSON_TYPE: ClassVar[str] = "arc"
 
     length_m: float
@@ -152,7 +152,7 @@ class Clothoid:
         lane_width_m: Lane width [m] on this segment; None uses the path's width.
     """
 
-    #: Its ``type`` in ``[[road.segments]]`` (and in stored JSON, io/hdf5.to_jsonable).
+    #: Its ``type`` in ``[[road.segments]]`` (and in stored JSON, core/files.to_jsonable).
     JSON_TYPE: ClassVar[str] = "clothoid"
 
     length_m: float

@@ -1,9 +1,9 @@
 """Path-based references (issue 11): a ``[road]`` table turns a scenario into a drive along a road.
 
 The paper's overtaking study keeps its time-based reference (``[reference]`` or a CSV trace,
-study/reference.py). A scenario with ``[road] kind = "..."`` instead drives along a path in the
-plane (vehicle/road.py): piecewise straight/arc/clothoid segments, a CSV of x, y (and speed), or
-the ISO 3888-1 double-lane-change track (vehicle/iso3888.py). Then
+blocks/reference.py). A scenario with ``[road] kind = "..."`` instead drives along a path in the
+plane (blocks/road.py): piecewise straight/arc/clothoid segments, a CSV of x, y (and speed), or
+the ISO 3888-1 double-lane-change track (blocks/iso3888.py). Then
 
 - eq. 2 (the driver's and the ADS's forward gaze) is measured perpendicular to the path, at the
   gaze point ``T_p V`` ahead (:func:`~humads_pin.blocks.road.predicted_deviation`);
@@ -11,7 +11,7 @@ the ISO 3888-1 double-lane-change track (vehicle/iso3888.py). Then
   s_ref(t) integrates ds/dt = v(s) from the start, and the vehicle's own arc length replaces x;
 - the ADS's path may differ from the driver's (``ads_path``): that is a conflict;
 - a crosswind gust (``[road.gust]``) puts a lateral force and yaw moment on the vehicle over a
-  stretch of road (vehicle/crosswind.py).
+  stretch of road (blocks/crosswind.py).
 
 :class:`RoadReference` offers the closed loop the same functions the time-based trace does
 (``lateral``, ``position``, ``speed`` of time, ``t_end_s``) plus the path followers handed to
@@ -125,7 +125,7 @@ class RoadParams:
     #: CSV of x_m, y_m[, speed_mps] (``kind = "csv"``), relative to the scenario file.
     csv: str = ""
     #: Lane width [m] (segments and CSV; the ISO track sets its own gate widths). ESTIMATE:
-    #: vehicle/road.py DEFAULT_LANE_WIDTH_M.
+    #: blocks/road.py DEFAULT_LANE_WIDTH_M.
     lane_width_m: float = DEFAULT_LANE_WIDTH_M
     #: Constant reference speed [m/s] where no ``speed_profile`` is given.
     speed_mps: float = DEFAULT_ROAD_SPEED_MPS
@@ -349,8 +349,9 @@ class RoadReference:
 
 class RoadRunReference(RunReference):
     """The reference block of one road run: the road's schedule along its path, the car
-    starting on the path, eq. 2 on the paths (the driver's and the ADS's own), and a gust's
-    loads at the car's arc length (:class:`~humads_pin.blocks.reference.RunReference`).
+    starting on the path, eq. 2 on the paths (the driver's and the ADS's own)
+    (:class:`~humads_pin.blocks.reference.RunReference`); a gust on the road is the loads
+    block's (blocks/crosswind.py ``GustAlongPath``).
 
     Args:
         road: the scenario's road.
@@ -363,21 +364,16 @@ class RoadRunReference(RunReference):
         self.road = road
         self.driver_distracted = road.params.driver_distracted
         self._driver = road.driver_follower()
-        self._gust = road.params.gust
 
     def initial_state(self) -> dict[str, float]:
         """The road's start pose and speed (:meth:`RoadReference.initial_state`)."""
         return self.road.initial_state()
 
     def driver_path(self) -> PathFollower:
-        """The driver's path follower (its arc length also places the gust)."""
+        """The driver's path follower (its arc length, updated by the driver's reasoning, also
+        places a gust)."""
         return self._driver
 
     def ads_path(self, conflicting: bool) -> PathFollower:
         """The ADS's follower: the driver's path (its own follower), or in a conflict its own."""
         return self.road.ads_follower(conflicting)
-
-    def loads(self) -> tuple[float, float]:
-        """A gust's (lateral force [N], yaw moment [N m]) at the car's arc length now."""
-        g = self._gust
-        return (0.0, 0.0) if g is None else g.loads(self._driver.s_m)

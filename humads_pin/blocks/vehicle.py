@@ -20,8 +20,8 @@ bit-identical.
 
 Road-frame kinematics use the exact trigonometric form ``x' = V cos(psi + beta)``,
 ``y' = V sin(psi + beta)``, ``psi' = r``; it costs nothing extra and stays right for any heading.
-(The driver's forward-gaze predictor in :mod:`humads_pin.reasoning` keeps Abe's small-angle form,
-as the paper does.)
+(The driver's forward-gaze predictor in :mod:`humads_pin.blocks.reasoning` keeps Abe's
+small-angle form, as the paper does.)
 
 State vector order, see :data:`STATE_NAMES`:
 ``[x_m, y_m, psi_rad, beta_rad, yaw_rate_radps, speed_mps]``. Sign convention: x forward along

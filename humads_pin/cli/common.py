@@ -149,7 +149,7 @@ def _run(command: click.Command, args: list[str] | None) -> None:
 def sigterm_as_interrupt() -> Iterator[None]:
     """Within the block, SIGTERM (``kill``) and SIGINT (Ctrl-C) stop the command: finished
     results are saved, exit 130, even when the signal landed where Python swallows the
-    KeyboardInterrupt (``io.stop``: the loops over runs stop at the next run, and the block
+    KeyboardInterrupt (``core.stop``: the loops over runs stop at the next run, and the block
     ends with one at its end)."""
     if threading.current_thread() is not threading.main_thread():
         yield

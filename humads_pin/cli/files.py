@@ -8,7 +8,7 @@ import click
 
 from humads_pin.analysis.report import lateral_error_markdown
 from humads_pin.cli.common import OUT_DIR, HumadsCommand
-from humads_pin.store.study import report_study, write_body_urdfs
+from humads_pin.experiments.files import report_study, write_body_urdfs
 
 
 @click.command(name="report", cls=HumadsCommand)

@@ -153,7 +153,7 @@ class ValidationSpec:
     @classmethod
     def from_table(cls, data: dict, where: str) -> ValidationSpec:
         """Build from the TOML table ``[reference.MODE]`` + ``[disturbance]``, every value
-        checked by io.config."""
+        checked by core.config."""
         names = ["reference", "disturbance"]
         for key in data:
             if key not in names:
@@ -174,7 +174,7 @@ class ValidationSpec:
 
 
 def load_validation_spec(path: str | Path | None = None) -> ValidationSpec:
-    """Read and check the reference impedances and disturbances from a TOML file (io.config:
+    """Read and check the reference impedances and disturbances from a TOML file (core.config:
     unknown keys get a suggestion, every value is checked before any output is written)."""
     p = Path(path) if path is not None else data_dir("scenarios") / "impedance_validation.toml"
     raw, _ = read_toml(p, "validation spec")
@@ -235,8 +235,8 @@ def simulate_hold(
 ) -> HoldResponse:
     """Hold the wheel at the initial posture (q_d constant, delta_r = 0) under a wheel torque.
 
-    ``engine``: "compiled" (plant/compiled.py, the default) or "reference" (the NumPy blocks);
-    they agree to 1e-9 (tests/test_impedance.py).
+    ``engine``: "compiled" (blocks/compiled.py, the default) or "reference" (the blocks one call
+    each, on the same kernels); they agree to 1e-9 (tests/test_impedance.py).
     """
     q0 = np.r_[table.q_nominal, 0.0]
     plant.set_state(q0)

@@ -3,8 +3,8 @@
 Each kernel is a small ``@njit`` function on floats and preallocated arrays (no allocation, no
 Python objects), so the same source serves the fused compiled core
 (:mod:`humads_pin.blocks.compiled`; the arm-wheel kernels are ``inline="always"``: numba inlines
-them into the core, measured 12 % cheaper than calls across compiled functions) and the readable
-reference engine
+them into the core, measured 12 % cheaper than calls across compiled functions) and the reference
+engine
 (:mod:`humads_pin.blocks.plant`, :mod:`~humads_pin.blocks.planner`,
 :mod:`~humads_pin.blocks.controller`, :mod:`~humads_pin.blocks.vehicle`, which call it from
 Python). This layer imports only NumPy, ``math``, numba and :mod:`humads_pin.core`.

@@ -95,8 +95,8 @@ class SimulationParams:
     #: Store every n-th physics step in the result file (metrics use every step).
     log_every: int = 1
     #: Arm-wheel engine with the hands on the wheel, a key of blocks/arm.py ARM_ENGINES:
-    #: "compiled" (numba, the default) or "reference" (the readable NumPy/Pinocchio blocks;
-    #: equal to 1e-9, tested).
+    #: "compiled" (numba, the default) or "reference" (the blocks one call each, on the same
+    #: kernels; equal to 1e-9, tested).
     engine: str = "compiled"
 
     def __post_init__(self) -> None:
@@ -163,7 +163,7 @@ def read_modes(value: Any, where: str) -> dict[str, DriverGains]:
 class Scenario:
     """Every parameter of a run; each table of the scenario TOML is one field."""
 
-    #: Field readers of io.config.from_mapping (tables with user-chosen keys).
+    #: Field readers of core.config.from_mapping (tables with user-chosen keys).
     FIELD_READERS: ClassVar[dict[str, Any]] = {"modes": read_modes}
 
     name: str = "overtake"
@@ -173,7 +173,7 @@ class Scenario:
     reference: SyntheticOvertakeParams = field(default_factory=SyntheticOvertakeParams)
     #: A recorded trace (time_s, speed_mps, lateral_m) to use instead of the synthetic one.
     reference_csv: str = ""
-    #: A road (path-based reference, study/road_reference.py); ``kind = ""`` (the default)
+    #: A road (path-based reference, blocks/road_reference.py); ``kind = ""`` (the default)
     #: keeps the time-based overtaking reference above.
     road: RoadParams = field(default_factory=RoadParams)
     #: The driver's task reasoning (PAPER Table II).
@@ -196,7 +196,7 @@ class Scenario:
     #: The driver's body (``[body]``): stature, mass, sex; default the bundled 1.80 m male.
     body: BodyParams = field(default_factory=BodyParams)
     #: The car's motion as inertial loads on the arms and wheel (``[cabin]``); off by default,
-    #: as in the paper (plant/cabin.py).
+    #: as in the paper (blocks/cabin.py).
     cabin: CabinParams = field(default_factory=CabinParams)
 
     def __post_init__(self) -> None:

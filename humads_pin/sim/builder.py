@@ -2,11 +2,13 @@
 diagram (sim/diagram.py) its parameters and its implementation.
 
 No block sees the :class:`~humads_pin.scenario.scenario.Scenario`; the choices between
-implementations live here, each in a registry or a single expression:
+implementations live here, one builder per block of the diagram in :data:`BUILDERS`, run in
+the diagram's order:
 
 - reference: :data:`REFERENCES` (the time-based trace, or the road);
 - reasoning: the driver's, and the ADS's own or the same object when it would compute exactly the
   driver's references (:class:`Reasonings`);
+- loads: ``NoLoads`` or a road's gust (``GustAlongPath``, blocks/crosswind.py);
 - cabin: :class:`CabinBlock` or :class:`NoCabin`;
 - ADS: :class:`~humads_pin.blocks.ads.block.NoAssist`, ``PaperAssist`` or ``PluginAssist``;
 - arm: :data:`~humads_pin.blocks.arm.ARM_ENGINES` by ``simulation.engine`` with the hands on,
@@ -16,8 +18,10 @@ implementations live here, each in a registry or a single expression:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -27,8 +31,9 @@ from humads_pin.blocks.ads.paper import PaperAds
 from humads_pin.blocks.ads.protocol import MAX_PREVIEW_S, SteeringAssist, reset_assist
 from humads_pin.blocks.ads.registry import describe, make_assist
 from humads_pin.blocks.arm import ARM_ENGINES, ArmEngine, HandsOffArm
-from humads_pin.blocks.cabin import CabinLoads, CabinParams, motion_from_vehicle
+from humads_pin.blocks.cabin import CabinMotion, CabinParams, motion_from_vehicle
 from humads_pin.blocks.controller import DriverGains
+from humads_pin.blocks.crosswind import GustAlongPath, NoLoads
 from humads_pin.blocks.plant import ArmWheelPlant
 from humads_pin.blocks.reasoning import TaskReasoning
 from humads_pin.blocks.reference import RunReference
@@ -37,9 +42,21 @@ from humads_pin.blocks.vehicle import Vehicle
 from humads_pin.core.errors import InputError
 from humads_pin.scenario.conditions import Condition
 from humads_pin.scenario.scenario import Scenario
+from humads_pin.sim.diagram import BLOCKS
 from humads_pin.sim.models import Models
 
-__all__ = ["REFERENCES", "Blocks", "CabinBlock", "NoCabin", "Reasonings", "build", "build_ads"]
+__all__ = [
+    "BUILDERS",
+    "REFERENCES",
+    "Blocks",
+    "BuildContext",
+    "CabinBlock",
+    "NoCabin",
+    "Reasonings",
+    "RunTiming",
+    "build",
+    "build_ads",
+]
 
 
 def _trace_reference(scenario: Scenario, dt_out_s: float, t_end_s: float) -> RunReference:
@@ -66,15 +83,35 @@ class Reasonings:
 
     The pedal that drives the car is the driver's, or the ADS's when the hands are off. When the
     ADS would compute exactly the driver's references (same parameters and path, not frozen),
-    one object serves both (``ads is driver``), so the arithmetic is not done twice.
+    one object serves both (``ads is driver``), so the arithmetic is not done twice; with the
+    ADS off its reasoning is not updated at all.
+
+    Args:
+        driver: the driver's task reasoning.
+        ads: the ADS's (``driver`` itself when shared).
+        ads_active: whether the ADS acts in this condition.
+        ads_drives_pedal: whether the ADS's pedal drives the car (hands off).
+        ads_lateral: the ADS's desired lateral position [m] against reference time [s].
+        driver_path: the driver's path follower (road scenarios; its arc length ``s_m``), or
+            None.
     """
 
-    def __init__(self, driver: TaskReasoning, ads: TaskReasoning, ads_drives_pedal: bool):
-        self.driver, self.ads = driver, ads
-        shared = ads is driver
-        #: Whether the ADS's reasoning needs an update of its own.
-        self._ads_update = None if shared else ads.update
-        self._ads_drives = ads_drives_pedal and not shared
+    def __init__(
+        self,
+        driver: TaskReasoning,
+        ads: TaskReasoning,
+        *,
+        ads_active: bool,
+        ads_drives_pedal: bool,
+        ads_lateral: Callable[[float], float],
+        driver_path: Any = None,
+    ) -> None:
+        self.driver, self.ads, self.ads_lateral = driver, ads, ads_lateral
+        self._driver_path: Any = driver_path
+        own = ads_active and ads is not driver
+        #: The ADS's own update, or None (shared with the driver, or the ADS off).
+        self._ads_update = ads.update if own else None
+        self._ads_drives = ads_drives_pedal and own
 
     def update(self, t_s: float, vs: Sequence[float]) -> float:
         """Update both at reference time ``t_s`` from the vehicle state ``vs`` (x, y, psi, beta,
@@ -86,35 +123,42 @@ class Reasonings:
                 pedal = ads_pedal
         return pedal
 
+    def arc_length_m(self) -> float:
+        """The car's arc length along the driver's path at the last update [m] (NaN without a
+        path: the time-based reference)."""
+        path = self._driver_path
+        return math.nan if path is None else float(path.s_m)
+
 
 class NoCabin:
     """Cabin loads off (the paper): the car's motion does not reach the arms."""
 
-    def update(
+    def motion(
         self, vehicle: Vehicle, delta_rad: float, pedal_pct: float, f_n: float, m_nm: float
     ) -> None:
-        """Nothing to hold."""
+        """No cabin motion (the diagram's ``cabin_motion``: none)."""
+        return None
 
 
 class CabinBlock:
-    """The car's motion at the outer step, held as the cabin's motion for the arm engine.
+    """The car's motion at the outer step (the diagram's ``cabin_motion``), which the arm
+    engine holds over the outer step as the cabin's (docs/model.md).
 
     Args:
-        loads: the cabin-load evaluator the arm engine reads each physics step.
         params: the ``[cabin]`` parameters.
     """
 
-    def __init__(self, loads: CabinLoads, params: CabinParams) -> None:
-        self.loads, self.params = loads, params
+    def __init__(self, params: CabinParams) -> None:
+        self.params = params
 
-    def update(
+    def motion(
         self, vehicle: Vehicle, delta_rad: float, pedal_pct: float, f_n: float, m_nm: float
-    ) -> None:
-        """Hold the cabin's motion over the next outer step (docs/model.md)."""
-        motion = motion_from_vehicle(
+    ) -> CabinMotion:
+        """The cabin's motion from the car's state and the inputs it holds over its next step
+        (wheel angle [rad], pedal [%], external lateral force [N] and yaw moment [N m])."""
+        return motion_from_vehicle(
             vehicle, delta_rad, pedal_pct, self.params, lateral_force_n=f_n, yaw_moment_nm=m_nm
         )
-        self.loads.set_motion(motion)
 
 
 def build_assist(scenario: Scenario) -> SteeringActuator:
@@ -135,76 +179,82 @@ def build_ads(
     reasoning: TaskReasoning,
     path_m_of_t: Callable[[float], float],
     path_end_s: float,
-) -> tuple[AdsBlock, SteeringActuator | None]:
-    """The ADS block of ``cond`` and its actuator (None when the ADS is off)."""
+) -> AdsBlock:
+    """The ADS block of ``cond`` (its actuator as ``.actuator``, None when the ADS is off)."""
     if not cond.ads_active:
-        return NoAssist(), None
+        return NoAssist()
     actuator = build_assist(scenario)
     if actuator.paper_gain is not None:
-        return PaperAssist(actuator, reasoning), actuator
-    return PluginAssist(actuator, reasoning, path_m_of_t, path_end_s), actuator
+        return PaperAssist(actuator, reasoning)
+    return PluginAssist(actuator, reasoning, path_m_of_t, path_end_s)
 
 
-@dataclass
-class Blocks:
-    """Every block of one run, built (the diagram's implementations), and the run's timing."""
+@dataclass(frozen=True)
+class RunTiming:
+    """The run's steps and times, from ``[timing]`` and ``[simulation]``."""
 
-    reference: RunReference
-    reasonings: Reasonings
-    cabin: NoCabin | CabinBlock
-    ads: AdsBlock
-    actuator: SteeringActuator | None
-    arm: ArmEngine
-    vehicle: Vehicle
-    #: Physics step [s], physics steps per outer step, number of physics steps logged.
+    #: Physics step [s] and physics steps per outer step.
     dt_s: float
     every: int
+    #: Number of physics steps logged (the first at t0_s).
     n_steps: int
-    #: Reference time of the first step [s].
+    #: Reference time of the first step [s] and of the run's end plus one outer step [s].
     t0_s: float
-    #: Gravity torques of the nominal posture [N m] (the metrics' zero of workload).
-    nominal_torque_nm: np.ndarray
+    t_end_s: float
+
+    @property
+    def dt_out_s(self) -> float:
+        """The outer step [s]."""
+        return self.dt_s * self.every
 
 
-def build(scenario: Scenario, cond: Condition, gains: DriverGains | None, models: Models) -> Blocks:
-    """Every block of one run of ``scenario`` in ``cond`` with the driver's ``gains``."""
-    hands_on = cond.driver_on_wheel
-    if hands_on and gains is None:
-        raise InputError(f"condition {cond.name!r} has the driver on the wheel: give a mode")
-    sim = scenario.simulation
-    dt, every = sim.dt_s, sim.outer_every
-    dt_out = dt * every
-    t0 = scenario.timing.sim_start_s
-    n = round(scenario.timing.duration_s / dt) + 1
-    t_end = t0 + scenario.timing.duration_s + dt_out
+@dataclass(frozen=True)
+class BuildContext:
+    """What every block builder may read: the scenario (only here, never in a block), the
+    condition, the driver's gains, the shared models and the run's timing."""
 
-    # reference
-    reference = REFERENCES["road" if scenario.road.kind else "trace"](scenario, dt_out, t_end)
+    scenario: Scenario
+    cond: Condition
+    gains: DriverGains | None
+    models: Models
+    timing: RunTiming
+
+
+def build_reference(ctx: BuildContext, built: dict[str, Any]) -> RunReference:
+    """The reference block: the road's when ``[road] kind`` is set, else the time trace."""
+    tm = ctx.timing
+    kind = "road" if ctx.scenario.road.kind else "trace"
+    return REFERENCES[kind](ctx.scenario, tm.dt_out_s, tm.t_end_s)
+
+
+def build_reasonings(ctx: BuildContext, built: dict[str, Any]) -> Reasonings:
+    """The driver's task reasoning, and the ADS's own unless it would equal the driver's."""
+    sc, cond, tm = ctx.scenario, ctx.cond, ctx.timing
+    reference: RunReference = built["reference"]
     lat, pos, spd = reference.lateral, reference.position, reference.speed
-
-    # reasoning: the driver's, and the ADS's own unless it equals the driver's
-    hw = sim.reference_derivative_half_width_s
+    hw = sc.simulation.reference_derivative_half_width_s
     frozen = 0.0 if reference.driver_distracted else None
+    driver_path = reference.driver_path()
     driver = TaskReasoning(
-        scenario.driver,
-        dt_out,
+        sc.driver,
+        tm.dt_out_s,
         lat,
         pos,
         spd,
         derivative_half_width_s=hw,
-        path=reference.driver_path(),
+        path=driver_path,
         frozen_steering_rad=frozen,
     )
-    y_lane = float(reference.schedule.lateral(t0))
+    y_lane = float(reference.schedule.lateral(tm.t0_s))
     ads_lateral: Callable[[float], float] = (lambda _t: y_lane) if cond.ads_keeps_lane else lat
-    ads_params = cond.ads_reasoning(scenario)
-    shared = ads_params == scenario.driver and not cond.ads_keeps_lane and frozen is None
-    ads_reasoning = (
+    ads_params = cond.ads_reasoning(sc)
+    shared = ads_params == sc.driver and not cond.ads_keeps_lane and frozen is None
+    ads = (
         driver
         if shared
         else TaskReasoning(
             ads_params,
-            dt_out,
+            tm.dt_out_s,
             ads_lateral,
             pos,
             spd,
@@ -212,32 +262,112 @@ def build(scenario: Scenario, cond: Condition, gains: DriverGains | None, models
             path=reference.ads_path(cond.ads_keeps_lane),
         )
     )
-    reasonings = Reasonings(driver, ads_reasoning, ads_drives_pedal=not hands_on)
+    return Reasonings(
+        driver,
+        ads,
+        ads_active=cond.ads_active,
+        ads_drives_pedal=not cond.driver_on_wheel,
+        ads_lateral=ads_lateral,
+        driver_path=driver_path,
+    )
 
-    # ADS
-    t_path = min(reference.t_end_s, t_end + MAX_PREVIEW_S)
-    ads, actuator = build_ads(scenario, cond, ads_reasoning, ads_lateral, t_path)
 
-    # arm and cabin
+def build_loads(ctx: BuildContext, built: dict[str, Any]) -> NoLoads | GustAlongPath:
+    """The loads on the car: a road's gust at the car's arc length on the driver's path."""
+    gust = ctx.scenario.road.gust if ctx.scenario.road.kind else None
+    if gust is None:
+        return NoLoads()
+    return GustAlongPath(gust)
+
+
+def build_cabin(ctx: BuildContext, built: dict[str, Any]) -> NoCabin | CabinBlock:
+    """The cabin block: the car's motion as inertial loads, with the loads on and the hands on
+    the wheel (hands off, nothing of the car's motion reaches the arms' simulation)."""
+    sc = ctx.scenario
+    if not (sc.cabin.inertial_loads and ctx.cond.driver_on_wheel):
+        return NoCabin()
+    return CabinBlock(sc.cabin)
+
+
+def build_ads_block(ctx: BuildContext, built: dict[str, Any]) -> AdsBlock:
+    """The ADS block of the condition (its actuator as ``.actuator``; None when off)."""
+    reasonings: Reasonings = built["reasoning"]
+    reference: RunReference = built["reference"]
+    t_path = min(reference.t_end_s, ctx.timing.t_end_s + MAX_PREVIEW_S)
+    return build_ads(ctx.scenario, ctx.cond, reasonings.ads, reasonings.ads_lateral, t_path)
+
+
+def build_arm(ctx: BuildContext, built: dict[str, Any]) -> ArmEngine:
+    """The arm engine: ``simulation.engine`` with the hands on, HandsOffArm with them off."""
+    sc, models = ctx.scenario, ctx.models
+    sim = sc.simulation
     table = models.table
     plant = ArmWheelPlant(
-        models.model, scenario.grip, scenario.column, dt, grip_scheme=sim.grip_scheme,
-        hands_on=hands_on,
+        models.model, sc.grip, sc.column, sim.dt_s, grip_scheme=sim.grip_scheme,
+        hands_on=ctx.cond.driver_on_wheel,
     )  # fmt: skip
     plant.set_state(np.r_[table.q_nominal, 0.0])
-    loads = models.cabin_loads() if scenario.cabin.inertial_loads and hands_on else None
-    cabin: NoCabin | CabinBlock = NoCabin() if loads is None else CabinBlock(loads, scenario.cabin)
-    arm: ArmEngine = (
-        ARM_ENGINES[sim.engine](plant, table, gains, loads)
-        if hands_on
-        else HandsOffArm(plant, table, models.nominal_torque_nm)
-    )
+    if not ctx.cond.driver_on_wheel:
+        return HandsOffArm(plant, table, models.nominal_torque_nm)
+    # The arm engine evaluates the cabin's loads on the arms each step at its own (q, v).
+    loads = ctx.models.cabin_loads() if isinstance(built["cabin"], CabinBlock) else None
+    return ARM_ENGINES[sim.engine](plant, table, ctx.gains, loads)
 
-    # vehicle: the same RK4, compiled unless the reference engine
-    vehicle = Vehicle(
-        scenario.vehicle, **reference.initial_state(), compiled=sim.engine != "reference"
+
+def build_vehicle(ctx: BuildContext, built: dict[str, Any]) -> Vehicle:
+    """The bicycle model at the reference's start: the same RK4, compiled unless the
+    reference engine."""
+    sc = ctx.scenario
+    start = built["reference"].initial_state()
+    return Vehicle(sc.vehicle, **start, compiled=sc.simulation.engine != "reference")
+
+
+#: One builder per block of the diagram (sim/diagram.py BLOCKS), run in the diagram's order;
+#: each reads the context and the blocks built before it.
+BUILDERS: dict[str, Callable[[BuildContext, dict[str, Any]], Any]] = {
+    "reference": build_reference,
+    "reasoning": build_reasonings,
+    "loads": build_loads,
+    "cabin": build_cabin,
+    "ads": build_ads_block,
+    "arm": build_arm,
+    "vehicle": build_vehicle,
+}
+
+
+@dataclass
+class Blocks:
+    """Every block of one run, built (one attribute per block of the diagram), and the run's
+    timing."""
+
+    reference: RunReference
+    reasoning: Reasonings
+    loads: NoLoads | GustAlongPath
+    cabin: NoCabin | CabinBlock
+    ads: AdsBlock
+    arm: ArmEngine
+    vehicle: Vehicle
+    timing: RunTiming
+    #: Gravity torques of the nominal posture [N m] (the metrics' zero of workload).
+    nominal_torque_nm: np.ndarray
+
+
+def build(scenario: Scenario, cond: Condition, gains: DriverGains | None, models: Models) -> Blocks:
+    """Every block of one run of ``scenario`` in ``cond`` with the driver's ``gains``, built in
+    the diagram's order by :data:`BUILDERS`."""
+    if cond.driver_on_wheel and gains is None:
+        raise InputError(f"condition {cond.name!r} has the driver on the wheel: give a mode")
+    sim, tim = scenario.simulation, scenario.timing
+    dt, every = sim.dt_s, sim.outer_every
+    timing = RunTiming(
+        dt,
+        every,
+        round(tim.duration_s / dt) + 1,
+        tim.sim_start_s,
+        tim.sim_start_s + tim.duration_s + dt * every,
     )
-    return Blocks(
-        reference, reasonings, cabin, ads, actuator, arm, vehicle, dt, every, n, t0,
-        models.nominal_torque_nm,
-    )  # fmt: skip
+    ctx = BuildContext(scenario, cond, gains, models, timing)
+    built: dict[str, Any] = {}
+    for block in BLOCKS:
+        built[block.name] = BUILDERS[block.name](ctx, built)
+    return Blocks(**built, timing=timing, nominal_torque_nm=models.nominal_torque_nm)

@@ -1,30 +1,33 @@
 """The HuMADS block diagram (paper Fig. 2) as data: blocks, their rates, ports and signals.
 
 This module is the one source of the closed loop's wiring, rates, signal names and units. The
-loop (sim/loop.py) runs the blocks in :data:`BLOCKS` order, each at its rate, and logs every
-signal of :data:`SIGNALS` into the columns :func:`log_layout` assigns; the builder
-(sim/builder.py) reads the scenario once and hands each block its parameters. Nothing here
-imports a block: the diagram says *what* is connected, the builder says *which implementation*
-(the straight-trace or the road reference; the reference, compiled or hands-off arm engine; the
+builder (sim/builder.py) builds one implementation per block of :data:`BLOCKS`, in this order,
+from its registry ``BUILDERS`` keyed by these names; the loop (sim/loop.py) runs them in this
+order, each at its rate, and logs every signal of :data:`SIGNALS` into the columns
+:func:`log_layout` and the arm engine's output layout assign (a test runs the loop with
+recording blocks and checks the order and the wires against this module). Nothing here imports
+a block: the diagram says *what* is connected, the builder *which implementation* (the
+straight-trace or the road reference; the reference, compiled or hands-off arm engine; the
 paper's, a plug-in or no assist).
 
 Rates: ``PHYSICS`` is the arm-wheel step ``simulation.dt_s``; ``OUTER`` is every
 ``simulation.outer_every`` physics steps (the reasoning and the vehicle, docs/model.md). Inside
-an outer step the physics-rate blocks read the outer-rate outputs held from its start.
+an outer step the physics-rate blocks read the outer-rate outputs held from its start; the
+vehicle, last, advances over the outer step that just ran.
 
-One physics step, top to bottom (the order of :data:`BLOCKS`):
+One outer step, top to bottom (the order of :data:`BLOCKS`):
 
-1. ``reference`` (outer): where the car should be; the path followers of both reasonings, the
-   external loads (a gust) at the car's arc length.
-2. ``reasoning`` (outer, then physics): the driver's and the ADS's task reasoning (eqs. 1-2) read
-   the held vehicle state; between updates their steering references continue along their
-   Taylor expansions.
-3. ``cabin`` (outer): the car's motion as inertial loads on the arms (off in the paper).
-4. ``ads`` (physics): the steering assist's torque through the actuator's limit (eq. 9).
-5. ``arm`` (physics): the planner (reach and posture), the controller (eqs. 3-6) and the
+1. ``reference`` (outer): where the car should be now (y_ref, V_ref), a schedule in time.
+2. ``reasoning`` (outer): the driver's and the ADS's task reasoning (eqs. 1-2) read the held
+   vehicle state; between updates their steering references continue along their Taylor
+   expansions. On a road the driver's path follower also gives the car's arc length.
+3. ``loads`` (outer): external loads on the car at its arc length (a gust; none in the paper).
+4. ``cabin`` (outer): the car's motion as inertial loads on the arms (off in the paper).
+5. ``ads`` (physics): the steering assist's torque through the actuator's limit (eq. 9).
+6. ``arm`` (physics): the planner (reach and posture), the controller (eqs. 3-6) and the
    arm-wheel plant (grips, eq. 7) advance one step; one engine does all three.
-6. ``vehicle`` (outer): the bicycle model advances over the outer step with the wheel angle
-   averaged over it (trapezoidal).
+7. ``vehicle`` (outer, at the end of the outer step): the bicycle model advances over the
+   outer step with the wheel angle averaged over it (trapezoidal).
 """
 
 from __future__ import annotations
@@ -44,7 +47,8 @@ class Signal:
         name: the signal's name (a key of RunResult.signals when logged).
         unit: SI unit (``"1"`` for none).
         description: what it is, with the paper's symbol where there is one.
-        width: columns per sample: 1, 3 (a world-frame vector) or ``"arm"`` (one per arm joint).
+        width: columns per sample: 1, 3 (a world-frame vector), 9 (a cabin motion) or ``"arm"``
+            (one per arm joint).
         rate: ``PHYSICS`` or ``OUTER`` (outer signals are logged once per outer step and held).
         logged: whether a run's result keeps it.
     """
@@ -67,7 +71,7 @@ class Block:
         paper: where the paper describes it.
         inputs: names of the signals it reads.
         outputs: names of the signals it writes.
-        implementations: the registry that chooses its implementation (for docs and checks).
+        implementations: its implementations (sim/builder.py ``BUILDERS[name]`` chooses).
     """
 
     name: str
@@ -86,6 +90,7 @@ SIGNAL_LIST: tuple[Signal, ...] = (
     _S("x", "m", "vehicle longitudinal position, road frame", rate=OUTER),
     _S("y", "m", "vehicle lateral position, road frame (left positive)", rate=OUTER),
     _S("psi", "rad", "vehicle heading", rate=OUTER),
+    _S("sideslip", "rad", "vehicle sideslip angle beta at the CG", rate=OUTER, logged=False),
     _S("yaw_rate", "rad/s", "vehicle yaw rate", rate=OUTER),
     _S("speed", "m/s", "vehicle speed", rate=OUTER),
     _S("lateral_acceleration", "m/s^2", "vehicle lateral acceleration", rate=OUTER, logged=False),
@@ -103,9 +108,25 @@ SIGNAL_LIST: tuple[Signal, ...] = (
     ),
     _S("steering_ref_driver_raw", "rad", "driver's delayed steering reference from eq. 2"),
     _S(
+        "arc_length",
+        "m",
+        "the car's arc length along the driver's path (road scenarios)",
+        rate=OUTER,
+        logged=False,
+    ),
+    _S(
         "steering_ref_ads",
         "rad",
         "ADS steering reference delta_sw^r_ADS (NaN when the ADS is off)",
+    ),
+    # cabin
+    _S(
+        "cabin_motion",
+        "m/s^2, rad/s, rad/s^2",
+        "the cabin's acceleration, angular velocity and angular acceleration (cabin axes)",
+        9,
+        rate=OUTER,
+        logged=False,
     ),
     # ads
     _S("ads_torque", "N m", "ADS actuator torque on the column, eq. 9, saturated"),
@@ -133,32 +154,48 @@ SIGNAL_LIST: tuple[Signal, ...] = (
     _S("joint_angle_desired", "rad", "planner's desired arm joint angles", "arm"),
 )
 
-#: The blocks in the order one step runs them (module docstring).
+#: The blocks in the order one outer step runs them (module docstring).
 BLOCKS: tuple[Block, ...] = (
     Block(
         "reference",
         OUTER,
-        "IV.B (overtaking trace); beyond the paper: road paths",
-        ("x", "y", "psi", "speed"),
-        ("y_ref", "speed_ref", "lateral_force", "yaw_moment"),
-        "sim.builder.REFERENCES",
+        "IV.B (overtaking trace); beyond the paper: road paths (blocks/road_reference.py)",
+        ("time",),
+        ("y_ref", "speed_ref"),
+        "RunReference, RoadRunReference",
     ),
     Block(
         "reasoning",
         OUTER,
         "II.A, eqs. 1-2 (the driver; the ADS's own in IV.A)",
-        ("x", "y", "psi", "yaw_rate", "speed", "y_ref", "speed_ref"),
-        ("pedal", "steering_ref_driver_raw", "steering_ref_ads"),
-        "sim.builder.build_reasonings",
+        ("x", "y", "psi", "sideslip", "speed", "y_ref", "speed_ref"),
+        ("pedal", "steering_ref_driver_raw", "steering_ref_ads", "arc_length"),
+        "Reasonings (two TaskReasoning, or one shared)",
+    ),
+    Block(
+        "loads",
+        OUTER,
+        "beyond the paper: a crosswind gust along a road (blocks/crosswind.py)",
+        ("arc_length",),
+        ("lateral_force", "yaw_moment"),
+        "NoLoads, GustAlongPath",
     ),
     Block(
         "cabin",
         OUTER,
         "beyond the paper: the car's motion as inertial loads (blocks/cabin.py)",
-        ("x", "psi", "yaw_rate", "speed", "pedal", "steering_angle", "lateral_force"),
-        (),
-        "sim.builder.build_cabin",
-    ),
+        (
+            "sideslip",
+            "yaw_rate",
+            "speed",
+            "pedal",
+            "steering_angle",
+            "lateral_force",
+            "yaw_moment",
+        ),
+        ("cabin_motion",),
+        "NoCabin, CabinBlock",
+    ),  # fmt: skip
     Block(
         "ads",
         PHYSICS,
@@ -177,13 +214,13 @@ BLOCKS: tuple[Block, ...] = (
             "steering_ref_ads",
         ),
         ("ads_torque",),
-        "sim.builder.build_ads",
-    ),
+        "NoAssist, PaperAssist, PluginAssist (blocks/ads/block.py)",
+    ),  # fmt: skip
     Block(
         "arm",
         PHYSICS,
         "II.B-II.D: motion planner, motion controller (eqs. 3-6), arm-wheel plant (eq. 7)",
-        ("steering_ref_driver_raw", "ads_torque"),
+        ("steering_ref_driver_raw", "ads_torque", "cabin_motion"),
         (
             "steering_angle",
             "steering_rate",
@@ -197,15 +234,15 @@ BLOCKS: tuple[Block, ...] = (
             "joint_angle",
             "joint_angle_desired",
         ),
-        "blocks.arm.ARM_ENGINES",
-    ),
+        "blocks/arm.py ARM_ENGINES (ReferenceArm, CompiledArm), HandsOffArm",
+    ),  # fmt: skip
     Block(
         "vehicle",
         OUTER,
         "II.E, the bicycle model",
         ("steering_angle", "pedal", "lateral_force", "yaw_moment"),
-        ("x", "y", "psi", "yaw_rate", "speed", "lateral_acceleration"),
-        "blocks.vehicle.Vehicle",
+        ("x", "y", "psi", "sideslip", "yaw_rate", "speed", "lateral_acceleration"),
+        "Vehicle (blocks/vehicle.py)",
     ),
 )
 

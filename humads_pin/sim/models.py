@@ -50,7 +50,7 @@ class Models:
         self._cabin_twin: Any = None
 
     def cabin_loads(self) -> CabinLoads:
-        """A new cabin-load evaluator of this body (plant/cabin.py; own state per run), sharing
+        """A new cabin-load evaluator of this body (blocks/cabin.py; own state per run), sharing
         the free-flyer twin model, built on first use."""
         xml = driver_urdf_xml(self._body)
         if self._cabin_twin is None:

@@ -24,7 +24,7 @@ class RunResult:
     Like python-control's ``TimeResponseData``: data, units, and :meth:`plot`.
     """
 
-    #: Condition (a key of study.conditions.CONDITIONS) and driver mode (a key of the scenario's
+    #: Condition (a key of scenario.conditions.CONDITIONS) and driver mode (a key of the scenario's
     #: modes, or ``"hands_off"``).
     condition: str
     mode: str
@@ -40,7 +40,7 @@ class RunResult:
     #: Simulated [s] and wall-clock [s] time of the simulation.
     sim_time_s: float
     wall_time_s: float
-    #: Metric name (unit in the name) -> value; see study.metrics.
+    #: Metric name (unit in the name) -> value; see analysis.metrics.
     metrics: dict[str, float | bool] = field(default_factory=dict)
     #: Whether the driver's hands were on the wheel.
     hands_on: bool = True

@@ -16,13 +16,11 @@ from pathlib import Path
 import h5py
 
 from humads_pin.analysis.metrics import TABLE3_ROWS
-from humads_pin.blocks.body import write_urdfs
 from humads_pin.core.config import from_mapping, quote, shorten
 from humads_pin.core.errors import InputError
 from humads_pin.scenario.scenario import Scenario
 from humads_pin.sim.result import RunResult
 from humads_pin.store.hdf5 import file_sha256
-from humads_pin.store.outdir import output_folder
 from humads_pin.store.report import write_report
 from humads_pin.store.runs import (  # noqa: F401  (run_group, run_key: re-exported)
     layout_version,
@@ -138,24 +136,3 @@ def write_study(
     if complete:
         written += write_report(list(results), out, figures=figures)
     return written
-
-
-def report_study(
-    path: str | Path, out: str | Path | None = None, figures: bool = True
-) -> tuple[list[RunResult], list[Path]]:
-    """``humads report``: redraw table3.md and the figures from an overtake.h5 (or its
-    folder) into ``out`` (default: the file's folder), without simulating. Every signal is
-    read and checked before any output. Returns the runs and the files written."""
-    runs = load_study(path)
-    p = Path(path)
-    base = p if p.is_dir() else p.parent
-    with output_folder(out if out is not None else base) as folder:
-        written = write_report(runs, folder, figures=figures)
-    return runs, written
-
-
-def write_body_urdfs(out: str | Path) -> list[Path]:
-    """``humads urdf``: driver_wheel.urdf and arms_validation.urdf (blocks/body.py's
-    anthropometry) into the checked, locked folder ``out``."""
-    with output_folder(out) as folder:
-        return list(write_urdfs(folder))

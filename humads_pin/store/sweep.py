@@ -317,7 +317,7 @@ def write_plots(
     of sampled axes are drawn as points. Metrics with one value in every run are left out
     (``plotted_metrics``); ``missing_only`` draws only those not on disk. The figures are
     drawn by ``processes`` forked processes (default: one
-    per core, ``io.forked``), each building its figure once and changing only data and labels
+    per core, ``core.forked``), each building its figure once and changing only data and labels
     from metric to metric: every panel has the same lines, and building a figure costs as much
     as drawing it.
     """

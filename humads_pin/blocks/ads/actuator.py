@@ -10,6 +10,7 @@ from humads_pin.blocks.ads.paper import PaperAds
 from humads_pin.blocks.ads.protocol import AdsObservation, SteeringAssist, check_torque
 from humads_pin.core.config import clip
 from humads_pin.core.errors import SimulationError
+from humads_pin.kernels.ads import eq9_torque, saturate
 
 
 class SteeringActuator:
@@ -34,10 +35,9 @@ class SteeringActuator:
 
     def paper_torque(self, wheel_angle_rad: float, reference_rad: float) -> float:
         """Eq. 9 with the limit, for the paper's assist only (``paper_gain`` not None) [N m]."""
-        t = -self.paper_gain * (wheel_angle_rad - reference_rad)  # type: ignore[operator]
-        lim = self.limit_nm
-        self.saturated = t >= lim or t <= -lim
-        return lim if t > lim else (-lim if t < -lim else t)
+        t = eq9_torque(self.paper_gain, wheel_angle_rad, reference_rad)  # type: ignore[arg-type]
+        t, self.saturated = saturate(t, self.limit_nm)
+        return t
 
     def torque(self, obs: AdsObservation) -> float:
         """The limited column torque [N m] for this observation."""
@@ -50,6 +50,5 @@ class SteeringActuator:
             ) from None
         if type(t) is not float or t != t or t in (float("inf"), float("-inf")):
             t = check_torque(t, self.label, obs.time_s)
-        lim = self.limit_nm
-        self.saturated = t >= lim or t <= -lim
-        return lim if t > lim else (-lim if t < -lim else t)
+        t, self.saturated = saturate(t, self.limit_nm)
+        return t

@@ -27,6 +27,11 @@ __all__ = ["AdsBlock", "NoAssist", "PaperAssist", "PluginAssist"]
 class AdsBlock(Protocol):
     """What the closed loop needs of the ADS block."""
 
+    @property
+    def actuator(self) -> SteeringActuator | None:
+        """The actuator whose limit the torque passes (None when the ADS is off)."""
+        ...
+
     def torque(
         self,
         time_s: float,
@@ -54,6 +59,9 @@ class AdsBlock(Protocol):
 
 class NoAssist:
     """The ADS is off: no torque; its reference is NaN (logged as such)."""
+
+    #: No actuator acts.
+    actuator = None
 
     def torque(
         self,

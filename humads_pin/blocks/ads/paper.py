@@ -16,6 +16,7 @@ from typing import Any
 from humads_pin.blocks.ads.protocol import AdsObservation
 from humads_pin.blocks.reasoning import ADS_CONFLICT_II_PARAMS, ReasoningParams
 from humads_pin.core.errors import InputError, check_positive
+from humads_pin.kernels.ads import eq9_torque
 
 
 @dataclass(frozen=True)
@@ -58,4 +59,4 @@ class PaperAds:
 
     def torque(self, obs: AdsObservation) -> float:
         """Column torque [N m] pulling the wheel towards the ADS's own steering reference."""
-        return -self.gain_nm_per_rad * (obs.wheel_angle_rad - obs.reference_steering_rad)
+        return eq9_torque(self.gain_nm_per_rad, obs.wheel_angle_rad, obs.reference_steering_rad)

@@ -39,6 +39,7 @@ import math
 from humads_pin.blocks.ads.paper import AdsParams
 from humads_pin.blocks.ads.protocol import AdsObservation
 from humads_pin.core.errors import InputError, check_positive
+from humads_pin.kernels.ads import eq9_torque
 
 
 class YieldingAds:
@@ -118,7 +119,7 @@ class YieldingAds:
 
     def torque(self, obs: AdsObservation) -> float:
         """Column torque [N m]: eq. 9 times the current authority."""
-        t9 = -self.gain_nm_per_rad * (obs.wheel_angle_rad - obs.reference_steering_rad)
+        t9 = eq9_torque(self.gain_nm_per_rad, obs.wheel_angle_rad, obs.reference_steering_rad)
         opposing = -obs.sensor_torque_nm if t9 > 0.0 else obs.sensor_torque_nm if t9 < 0.0 else 0.0
         agree = abs(t9) <= self.onset_torque_nm
         if opposing >= self.full_yield_torque_nm:
