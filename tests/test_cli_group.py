@@ -109,3 +109,11 @@ def test_report_loader_round_trip(tmp_path):
     every = sc.simulation.log_every
     assert back[0].dt_s == pytest.approx(runs[0].dt_s * every)
     assert (back[0].signals["ads_torque"] == runs[0].signals["ads_torque"][::every]).all()
+
+
+def test_a_mistyped_subcommand_gets_a_did_you_mean():
+    """The group loads its subcommands lazily; an unknown one still gets one line with the
+    nearest name."""
+    res = _run("sceanrios")
+    assert res.returncode == 2
+    assert "No such command 'sceanrios'" in res.stderr and "'scenarios'" in res.stderr

@@ -63,3 +63,24 @@ def test_short_reference_csv_rejected(tmp_path):
     sc = Scenario(reference_csv=str(p))
     with pytest.raises(InputError):
         sc.reference_trace()
+
+
+def test_score_kinds_are_checked_where_a_scenario_is_made():
+    """A scenario names a score kind its road can be scored by; the check is the scenario's
+    own, so every path that makes one (TOML, sweeps, dataclasses.replace) refuses a bad kind
+    before any run, with a did-you-mean."""
+    import dataclasses
+
+    from humads_pin.analysis.score import SCORES
+    from humads_pin.core.errors import InputError
+    from humads_pin.scenario.scenario import SCORE_KINDS, load_scenario
+
+    assert set(SCORE_KINDS) == set(SCORES)
+    sc = load_scenario()
+    with pytest.raises(InputError, match="did you mean 'overtake'"):
+        dataclasses.replace(sc, score="overtak")
+    with pytest.raises(InputError, match="score"):
+        dataclasses.replace(sc, score=3)
+    with pytest.raises(InputError, match="road.kind=''"):
+        dataclasses.replace(sc, score="iso3888")  # cones need the ISO 3888-1 track
+    assert load_scenario("iso3888_1").score == "iso3888"

@@ -597,3 +597,21 @@ def test_a_swallowed_interrupt_stops_the_sweep_at_the_next_run(tmp_path):
         stop.REQUESTED.clear()
     with h5py.File(tmp_path / "out" / "sweep.h5") as f:
         assert f.attrs["n_pending"] == 4 and not f.attrs["complete"]
+
+
+def test_a_swept_unknown_score_kind_is_bad_input_before_any_run(tmp_path):
+    from click.testing import CliRunner
+
+    from humads_pin.cli.sweep import main
+
+    (tmp_path / "base.toml").write_text("[timing]\nanalysis_s = 2.0\n")
+    spec = tmp_path / "sp.toml"
+    spec.write_text(
+        'scenario = "base.toml"\nconditions = ["conflict1"]\n'
+        '[parameters]\n"score" = ["overtake", "overtak"]\n'
+    )
+    out = tmp_path / "o"
+    res = CliRunner().invoke(main, [str(spec), "--out", str(out)])
+    assert res.exit_code == 2, res.output
+    assert "did you mean 'overtake'" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert not out.exists()

@@ -54,6 +54,18 @@ class LazyGroup(HumadsGroup):
         cmd.short_help = summary
         return cmd
 
+    def resolve_command(
+        self, ctx: click.Context, args: list[str]
+    ) -> tuple[str | None, click.Command | None, list[str]]:
+        """The subcommand ``args[0]``; an unknown one is one line with a "did you mean"."""
+        try:
+            return super().resolve_command(ctx, args)
+        except click.exceptions.NoSuchCommand:
+            # click suggests from the commands it holds, none here until used: from the names.
+            raise click.exceptions.NoSuchCommand(
+                click.utils.make_str(args[0]), possibilities=list(SUBCOMMANDS), ctx=ctx
+            ) from None
+
 
 @click.group(name="humads", cls=LazyGroup, invoke_without_command=True)
 @click.version_option(VERSION, prog_name="humads")

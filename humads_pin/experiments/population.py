@@ -50,7 +50,6 @@ from humads_pin.blocks.body import DE_LEVA
 from humads_pin.core.config import from_mapping, quote, read_toml, unknown_key
 from humads_pin.core.errors import InputError
 from humads_pin.core.files import atomic_path
-from humads_pin.experiments.run import check_score
 from humads_pin.experiments.sweep import SCHEDULER_RE, SweepOutcome, run_planned
 from humads_pin.scenario.conditions import CONDITIONS, plan_runs
 from humads_pin.scenario.scenario import Scenario, load_scenario
@@ -689,7 +688,6 @@ def run_population(
         raise InputError("--workers and --scheduler exclude each other: give one")
     spec = load_population_spec(spec_path)
     base = load_scenario(spec.scenario_path)
-    check_score(base)  # the score kind, before any folder or run
     runs = plan_population(spec, base)
     with output_folder(out, tmp_dirs=(PARTS_DIR, PLOTS_DIR)) as out_dir:
         (out_dir / PARTS_DIR).mkdir(exist_ok=True)

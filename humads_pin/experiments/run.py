@@ -15,13 +15,12 @@ from pathlib import Path
 from typing import Any
 
 from humads_pin.analysis.metrics import compute_metrics
-from humads_pin.analysis.score import SCORES, score_run
+from humads_pin.analysis.score import score_run
 from humads_pin.blocks.ads.registry import make_assist
 from humads_pin.blocks.controller import DRIVER_MODES, DriverGains, driver_mode
 from humads_pin.blocks.plant import check_trajectory
 from humads_pin.blocks.road_reference import RoadReference
 from humads_pin.blocks.vehicle import min_speed_for_step_mps
-from humads_pin.core.config import unknown_key
 from humads_pin.core.errors import InputError
 from humads_pin.scenario.conditions import CONDITIONS
 from humads_pin.scenario.conditions import condition as lookup_condition
@@ -32,7 +31,6 @@ from humads_pin.sim.result import RunResult
 
 __all__ = [
     "check_scenario",
-    "check_score",
     "gains_for",
     "models_for",
     "resolve_modes",
@@ -45,19 +43,10 @@ __all__ = [
 # ------------------------------------------------------------------------------ checks --
 
 
-def check_score(scenario: Scenario) -> None:
-    """Refuse a scenario whose ``score`` names no scoring function of analysis/score.py
-    (InputError, one line with the closest kind). The scenario layer cannot look this up
-    itself: the scores sit above it."""
-    if scenario.score not in SCORES:
-        raise unknown_key(f"{scenario.source}: score", scenario.score, SCORES, what="score kind")
-
-
 def check_scenario(scenario: Scenario) -> None:
     """Everything about a scenario that can be checked before simulating: its score kind, the
     reference covers the run, the car starts fast enough for its RK4 step, and the ADS plug-in
     loads and accepts its parameters (InputError otherwise)."""
-    check_score(scenario)
     trace = scenario.reference_trace()
     sim = scenario.simulation
     v0 = (
@@ -154,7 +143,6 @@ def run_one(
         SimulationError: the run diverged (while running or anywhere in its log) or an ADS
             plug-in failed.
     """
-    check_score(scenario)
     c = lookup_condition(condition).name
     gains = gains_for(scenario, c, mode)
     r = simulate(scenario, CONDITIONS[c], gains, models or models_for(scenario))

@@ -34,7 +34,7 @@ from humads_pin.core.errors import HumadsError, InputError
 from humads_pin.core.files import to_jsonable
 from humads_pin.core.forked import can_fork, stop_signals_held
 from humads_pin.experiments.pool import Finished, end_dask_threads, map_runs, one_line
-from humads_pin.experiments.run import cached_keys, check_score, models_for, run_one, score_of
+from humads_pin.experiments.run import cached_keys, models_for, run_one, score_of
 from humads_pin.scenario.scenario import Scenario
 from humads_pin.scenario.sweep_spec import RunSpec, base_scenario, load_sweep_spec, plan
 from humads_pin.sim.models import Models, warm_up_compiled
@@ -311,7 +311,6 @@ def run_sweep(
         raise InputError("--workers and --scheduler exclude each other: give one")
     spec = load_sweep_spec(spec_path)
     base = base_scenario(spec)
-    check_score(base)  # the score kind, before any folder or run
     runs = plan(spec, base)
     with output_folder(out, tmp_dirs=(PARTS_DIR, PLOTS_DIR)) as out_dir:
         parts = out_dir / PARTS_DIR

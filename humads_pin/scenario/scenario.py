@@ -159,6 +159,17 @@ def read_modes(value: Any, where: str) -> dict[str, DriverGains]:
     return modes
 
 
+#: The score kinds a scenario may name (``score``), each scored by its function in
+#: analysis/score.py ``SCORES`` (a test checks both list the same kinds), with the ``[road]``
+#: kinds it can score (None: any, the time-based reference too).
+SCORE_KINDS: dict[str, tuple[str, ...] | None] = {
+    "overtake": None,
+    "iso3888": ("iso3888",),
+    "curve_gust": ("segments", "csv", "iso3888"),
+    "lane_departure": ("segments", "csv", "iso3888"),
+}
+
+
 @dataclass(frozen=True)
 class Scenario:
     """Every parameter of a run; each table of the scenario TOML is one field."""
@@ -187,8 +198,8 @@ class Scenario:
     modes: dict[str, DriverGains] = field(default_factory=lambda: dict(DRIVER_MODES))
     #: One line saying what the scenario is (``humads scenarios`` lists it).
     description: str = field(default="", compare=False)
-    #: How a run is scored pass/fail, a key of analysis/score.py SCORES (checked before a run
-    #: by experiments' check_scenario: the scores live above the scenario layer).
+    #: How a run is scored pass/fail, a key of :data:`SCORE_KINDS` (analysis/score.py SCORES
+    #: has its function).
     score: str = "overtake"
     #: Where the file came from (not a parameter).
     source: str = field(default="<defaults>", compare=False)
@@ -200,6 +211,18 @@ class Scenario:
     cabin: CabinParams = field(default_factory=CabinParams)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.score, str):
+            raise InputError(
+                f"score={quote(self.score)} is invalid: allowed: one of {', '.join(SCORE_KINDS)}"
+            )
+        if self.score not in SCORE_KINDS:
+            raise unknown_key("score", self.score, SCORE_KINDS, what="score kind")
+        roads = SCORE_KINDS[self.score]
+        if roads is not None and self.road.kind not in roads:
+            raise InputError(
+                f"score={self.score!r} is invalid for road.kind={self.road.kind!r}: allowed: "
+                f"a [road] of kind {' or '.join(repr(k) for k in roads)}"
+            )
         # The planner and the ADS actuator differentiate the delayed steering references over
         # +/- half width; those samples exist only if the delay is at least that long.
         hw = self.simulation.reference_derivative_half_width_s
