@@ -163,6 +163,11 @@ def test_column_torque(engine_pairs):
     # Restoring: the torque opposes the angle (rate 0) and the rate (angle 0).
     p = ColumnParams().vector()
     assert column.column_torque(p, 0, 0.2, 0.0) < 0 < column.column_torque(p, 0, 0, -1)
+    # The column's stored energy: its rate of change is minus the spring part's power.
+    p = ColumnParams(7.5, 0.0).vector()
+    d, h = 0.3, 1e-6
+    de = (column.column_energy(p, 0, d + h) - column.column_energy(p, 0, d - h)) / (2 * h)
+    assert de == pytest.approx(-column.column_torque(p, 0, d, 0.0), rel=1e-8)
     # The vector is laid out by ColumnParams' field names.
     assert [n for n, _ in column.COLUMN.fields] == [
         f.name for f in dataclasses.fields(ColumnParams)

@@ -84,8 +84,9 @@ class ArmEngine(Protocol):
         ...
 
 
-class ReferenceArm:
-    """Planner, controller and plant as separate blocks, one call each (module docstring).
+class _HandsOnArm:
+    """What both hands-on engines share: the plant, the cabin's loads on the arms (or None),
+    and holding the cabin's motion over an outer step.
 
     Args:
         plant: the arm-wheel plant, hands on the rim.
@@ -102,16 +103,30 @@ class ReferenceArm:
         cabin: CabinLoads | None = None,
     ) -> None:
         self.plant, self.table, self.cabin = plant, table, cabin
-        self.controller = MotionController(gains, plant.n_arm)
-        plant.cabin_loads = cabin is not None
-        self.outputs = o = np.zeros(_O.size)
-        self._tau, self._q_d = o[_O.span("joint_torque")], o[_O.span("joint_angle_desired")]
-        self._force = o[_O.span("hand_force")]
+        plant.cabin_loads = cabin is not None  # f_cabin enters the plant's step
 
     def hold_cabin_motion(self, motion: CabinMotion | None) -> None:
         """Hold the cabin's motion over the next outer step (:class:`ArmEngine`)."""
         if motion is not None and self.cabin is not None:
             self.cabin.set_motion(motion)
+
+
+class ReferenceArm(_HandsOnArm):
+    """Planner, controller and plant as separate blocks, one call each (module docstring);
+    arguments as :class:`CompiledArm`."""
+
+    def __init__(
+        self,
+        plant: ArmWheelPlant,
+        table: PostureTable,
+        gains: DriverGains,
+        cabin: CabinLoads | None = None,
+    ) -> None:
+        super().__init__(plant, table, gains, cabin)
+        self.controller = MotionController(gains, plant.n_arm)
+        self.outputs = o = np.zeros(_O.size)
+        self._tau, self._q_d = o[_O.span("joint_torque")], o[_O.span("joint_angle_desired")]
+        self._force = o[_O.span("hand_force")]
 
     def step(self, d_raw: float, d_raw_dot: float, d_raw_ddot: float, t_ads: float) -> None:
         """One physics step (:class:`ArmEngine`)."""
@@ -130,7 +145,7 @@ class ReferenceArm:
         out[_O.sensor_torque] = plant.sensor_torque_nm
 
 
-class CompiledArm:
+class CompiledArm(_HandsOnArm):
     """The planner-controller-plant step as one compiled call (blocks/compiled.py).
 
     Args:
@@ -147,19 +162,13 @@ class CompiledArm:
         gains: DriverGains,
         cabin: CabinLoads | None = None,
     ) -> None:
-        self.plant, self.cabin = plant, cabin
-        plant.cabin_loads = cabin is not None
+        super().__init__(plant, table, gains, cabin)
         self.core = CompiledCore(plant, table, gains)
         self.outputs = self.core.outputs
         # Without cabin loads the loop calls the core's own step: no extra Python frame.
         self.step: Callable[[float, float, float, float], None] = (
             self.core.step if cabin is None else self._step_with_cabin
         )
-
-    def hold_cabin_motion(self, motion: CabinMotion | None) -> None:
-        """Hold the cabin's motion over the next outer step (:class:`ArmEngine`)."""
-        if motion is not None and self.cabin is not None:
-            self.cabin.set_motion(motion)
 
     def _step_with_cabin(
         self, d_raw: float, d_raw_dot: float, d_raw_ddot: float, t_ads: float

@@ -45,7 +45,7 @@ from humads_pin.blocks.body import (
     urdf_text,
 )
 from humads_pin.core.errors import InputError, SimulationError, check_positive, lookup
-from humads_pin.kernels.column import COLUMN, column_torque
+from humads_pin.kernels.column import COLUMN, column_energy, column_torque
 from humads_pin.kernels.grip import (
     generalized_grip_force,
     grip_force,
@@ -539,7 +539,7 @@ class ArmWheelPlant:
             for h, r in zip(self.hand_fids, self.rim_fids, strict=True)
         ]
         grip = 0.5 * self.grip.stiffness_n_per_m * sum(float(x @ x) for x in d)
-        col = 0.5 * self.column.stiffness_nm_per_rad * self.q[self.wheel_idx] ** 2
+        col = column_energy(self._column, 0, float(self.q[self.wheel_idx]))
         return {
             "kinetic": kin,
             "gravity": pot,

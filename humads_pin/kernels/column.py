@@ -35,3 +35,15 @@ def column_torque(params: np.ndarray, offset: int, angle: float, rate: float) ->
     k = params[offset + _C.stiffness_nm_per_rad]
     c = params[offset + _C.damping_nms_per_rad]
     return -(k * angle + c * rate)
+
+
+@njit(cache=True, inline="always")
+def column_energy(params: np.ndarray, offset: int, angle: float) -> float:
+    """Energy stored in the column [J]: 0.5 K_sw delta^2 (the damping stores none).
+
+    Args:
+        params: a vector holding the :data:`COLUMN` layout from index ``offset``.
+        offset: where the column's parameters start in ``params``.
+        angle: steering angle delta [rad].
+    """
+    return 0.5 * params[offset + _C.stiffness_nm_per_rad] * angle * angle
