@@ -9,7 +9,8 @@ import pytest
 
 from humads_pin.analysis.metrics import compute_metrics, descending_ranks
 from humads_pin.scenario.scenario import Scenario
-from humads_pin.sim.result import SIGNALS, RunResult
+from humads_pin.sim.diagram import SIGNALS
+from humads_pin.sim.result import RunResult
 
 
 def _fake_run(dt=1e-3):
