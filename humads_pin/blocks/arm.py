@@ -104,6 +104,11 @@ class _HandsOnArm:
     ) -> None:
         self.plant, self.table, self.cabin = plant, table, cabin
         plant.cabin_loads = cabin is not None  # f_cabin enters the plant's step
+        self._build(gains)
+
+    def _build(self, gains: DriverGains) -> None:
+        """The engine's own parts (its outputs row, its step)."""
+        raise NotImplementedError
 
     def hold_cabin_motion(self, motion: CabinMotion | None) -> None:
         """Hold the cabin's motion over the next outer step (:class:`ArmEngine`)."""
@@ -113,17 +118,10 @@ class _HandsOnArm:
 
 class ReferenceArm(_HandsOnArm):
     """Planner, controller and plant as separate blocks, one call each (module docstring);
-    arguments as :class:`CompiledArm`."""
+    arguments as :class:`_HandsOnArm`."""
 
-    def __init__(
-        self,
-        plant: ArmWheelPlant,
-        table: PostureTable,
-        gains: DriverGains,
-        cabin: CabinLoads | None = None,
-    ) -> None:
-        super().__init__(plant, table, gains, cabin)
-        self.controller = MotionController(gains, plant.n_arm)
+    def _build(self, gains: DriverGains) -> None:
+        self.controller = MotionController(gains, self.plant.n_arm)
         self.outputs = o = np.zeros(_O.size)
         self._tau, self._q_d = o[_O.span("joint_torque")], o[_O.span("joint_angle_desired")]
         self._force = o[_O.span("hand_force")]
@@ -146,28 +144,15 @@ class ReferenceArm(_HandsOnArm):
 
 
 class CompiledArm(_HandsOnArm):
-    """The planner-controller-plant step as one compiled call (blocks/compiled.py).
+    """The planner-controller-plant step as one compiled call (blocks/compiled.py); arguments
+    as :class:`_HandsOnArm`."""
 
-    Args:
-        plant: the arm-wheel plant, hands on the rim.
-        table: the planner's posture table.
-        gains: the driver mode's gains (eq. 5).
-        cabin: the cabin's inertial loads, or None.
-    """
-
-    def __init__(
-        self,
-        plant: ArmWheelPlant,
-        table: PostureTable,
-        gains: DriverGains,
-        cabin: CabinLoads | None = None,
-    ) -> None:
-        super().__init__(plant, table, gains, cabin)
-        self.core = CompiledCore(plant, table, gains)
+    def _build(self, gains: DriverGains) -> None:
+        self.core = CompiledCore(self.plant, self.table, gains)
         self.outputs = self.core.outputs
         # Without cabin loads the loop calls the core's own step: no extra Python frame.
         self.step: Callable[[float, float, float, float], None] = (
-            self.core.step if cabin is None else self._step_with_cabin
+            self.core.step if self.cabin is None else self._step_with_cabin
         )
 
     def _step_with_cabin(

@@ -24,6 +24,7 @@ from humads_pin.blocks.planner import PostureTable
 from humads_pin.blocks.plant import DEFAULT_DT_S, FREE_COLUMN, ArmWheelPlant, check_dt, load_model
 from humads_pin.core.config import convert, quote, read_toml, unknown_key
 from humads_pin.core.errors import InputError, check_positive
+from humads_pin.core.figures import pyplot
 from humads_pin.core.resources import data_dir
 from humads_pin.store.hdf5 import Signal, save_figure, write_hdf5
 from humads_pin.store.outdir import output_folder
@@ -422,11 +423,7 @@ def validate(
 
 def plot(results: list[ModeResult]):
     """Fig. 5 analogue: simulated vs Pick & Cole wheel angle, pulse and random torque."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axes = plt.subplots(len(results), 2, figsize=(11, 3.4 * len(results)), squeeze=False)
     for row, r in zip(axes, results, strict=True):
         p, q = r.pulse, r.random

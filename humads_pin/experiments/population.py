@@ -49,6 +49,7 @@ import numpy as np
 from humads_pin.blocks.body import DE_LEVA
 from humads_pin.core.config import from_mapping, quote, read_toml, unknown_key
 from humads_pin.core.errors import InputError
+from humads_pin.core.figures import pyplot
 from humads_pin.core.files import atomic_path
 from humads_pin.experiments.sweep import SCHEDULER_RE, SweepOutcome, run_planned
 from humads_pin.scenario.conditions import CONDITIONS, plan_runs
@@ -564,11 +565,7 @@ def _label(c: str, m: str) -> str:
 
 def bands_figure(pct: list[dict[str, Any]]) -> Any:
     """5-95 % bands and medians of the headline metrics, one panel each, per condition/mode."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     keys = [k for k in HEADLINE_METRICS if any(r["metric"] == k for r in pct)]
     ncol = 4
     nrow = max(1, math.ceil(len(keys) / ncol))

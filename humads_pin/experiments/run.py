@@ -156,13 +156,8 @@ def run_one(
         },
     )
     r.metrics = compute_metrics(r)
-    set_score(r, score_run(r))
+    r.score = score_run(r)
     return r
-
-
-def set_score(r: RunResult, score: dict[str, Any]) -> None:
-    """Attach a pass/fail score to a run (``RunResult.score``)."""
-    r.score = score
 
 
 def score_of(r: RunResult) -> dict[str, Any]:

@@ -6,7 +6,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from humads_pin.plots.study import COLOURS, pyplot
+from humads_pin.core.figures import pyplot
+from humads_pin.plots.study import COLOURS
 from humads_pin.sim.result import RunResult
 
 

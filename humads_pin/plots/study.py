@@ -7,6 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from humads_pin.analysis.metrics import NOT_PAPER_SCENARIO, PAPER_TABLE3, uses_paper_scenario
+from humads_pin.core.figures import pyplot
 from humads_pin.scenario.conditions import CONDITIONS
 from humads_pin.sim.result import RunResult
 
@@ -24,16 +25,6 @@ def _driver_modes(runs: Sequence[RunResult]) -> list[str]:
     """The driver modes of the hands-on runs: the paper's first, then a scenario's own."""
     seen = [r.mode for r in runs if r.hands_on]
     return [m for m in MODES if m in seen] + sorted({m for m in seen if m not in MODES})
-
-
-def pyplot():
-    """matplotlib.pyplot on the Agg backend (imported on first use: Matplotlib is heavy)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _by_mode(runs: Sequence[RunResult], mode: str) -> list[RunResult]:

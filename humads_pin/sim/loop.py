@@ -97,6 +97,7 @@ def run_blocks(b: Blocks) -> tuple[dict[str, np.ndarray], float]:
     plant = arm.plant
     q, v = plant.q, plant.v
     na = plant.n_arm
+    q_arm = q[:na]  # a view: the engines advance q in place
     arm_step, arm_out, ads_torque = arm.step, arm.outputs, ads.torque
     sensor_col = output_columns()["sensor_torque"].start
 
@@ -135,7 +136,7 @@ def run_blocks(b: Blocks) -> tuple[dict[str, np.ndarray], float]:
         for k in range(k0, min(k0 + every, n)):
             since = (k - k0) * dt
             delta, rate = q[-1], v[-1]
-            joint_log[k] = q[:na]
+            joint_log[k] = q_arm
             d_raw, d_raw_dot, d_raw_ddot = driver_reference(since)
             t_k = k * dt
             t_ads, y_ads_ref = ads_torque(t_k, t0 + t_k, since, delta, rate, sensor_nm, vs, a_y)

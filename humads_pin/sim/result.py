@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from humads_pin.core.errors import InputError
+from humads_pin.core.figures import pyplot
 from humads_pin.scenario.conditions import CONDITIONS
 from humads_pin.sim.diagram import SIGNALS
 
@@ -117,19 +118,10 @@ def _gib(n: float) -> str:
 # The key figure of one run (``RunResult.plot()``) lives beside the result, not in the plots
 # layer (which draws studies of many runs), so that a result can plot itself without importing
 # a layer above it; matplotlib is imported on first use only.
-def _plt() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def run_figure(run: RunResult) -> Any:
     """The key figure of one run (RunResult.plot): lateral position against the reference,
     steering angles, column torques, right-hand force; every line labelled."""
-    plt = _plt()
+    plt = pyplot()
     s = run.signals
     t = s["time"]
     fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)

@@ -8,6 +8,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from humads_pin.analysis.report import lateral_error_markdown, table3_markdown
+from humads_pin.core.figures import pyplot
 from humads_pin.core.files import atomic_path, remove_temporaries
 from humads_pin.core.forked import default_processes, run_split
 from humads_pin.plots.study import FIGURES
@@ -35,10 +36,7 @@ def write_report(runs: list[RunResult], out: Path, figures: bool = True) -> list
         tmp.write_text(report_markdown(runs))
     written = [md]
     if figures:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt  # imported here once, inherited by the forks
+        plt = pyplot()  # imported here once, inherited by the forks
 
         def draw(names: Iterable[str]) -> None:
             for name in names:

@@ -30,6 +30,7 @@ from typing import Any
 import h5py
 import numpy as np
 
+from humads_pin.core.figures import pyplot
 from humads_pin.core.forked import run_split
 from humads_pin.plots.study import COLOURS
 from humads_pin.scenario.conditions import CONDITIONS
@@ -332,10 +333,7 @@ def write_plots(
     if not keys:
         return paths
     folder.mkdir(exist_ok=True)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot  # noqa: F401  (imported once here, inherited by the forks)
+    pyplot()  # imported once here, inherited by the forks
 
     run_split(
         keys,
