@@ -21,6 +21,8 @@ from humads_pin.blocks.compiled import CompiledCore, warm_up
 from humads_pin.blocks.controller import RELAXED, TENSE, DriverGains, MotionController
 from humads_pin.blocks.planner import PostureTable
 from humads_pin.blocks.plant import ArmWheelPlant, load_model
+from humads_pin.blocks.rigid_tree import RigidTree
+from humads_pin.kernels.rigid_body import dynamics
 
 
 def _plant(model, table: PostureTable) -> ArmWheelPlant:
@@ -51,6 +53,26 @@ def compiled_step_us(model, table: PostureTable, gains: DriverGains, steps: int)
     return (time.perf_counter() - t0) / steps * 1e6
 
 
+def rigid_body_us(model, steps: int) -> tuple[float, float]:
+    """us per call from Python: kernels/rigid_body.py ``dynamics`` (placements, J, M, nle)
+    against the two Pinocchio calls it replaces (``crba`` WORLD, ``nonLinearEffects``)."""
+    import pinocchio as pin
+
+    t, d = RigidTree(model), model.createData()
+    q, v = np.full(model.nq, 0.3), np.full(model.nv, 0.5)
+    args = (t.tree, q, v, t.omi, t.jac, t.yo, t.ycrb, t.m_mat, t.nle, t.work)
+    dynamics(*args)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        dynamics(*args)
+    t1 = time.perf_counter()
+    for _ in range(steps):
+        pin.crba(model, d, q, pin.Convention.WORLD)
+        pin.nonLinearEffects(model, d, q, v)
+    t2 = time.perf_counter()
+    return (t1 - t0) / steps * 1e6, (t2 - t1) / steps * 1e6
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=20000)
@@ -69,6 +91,10 @@ def main() -> None:
             runs["compiled"].append(compiled_step_us(model, table, g, args.steps))
         for name, r in runs.items():
             print(f"{g.name:8s} {name:9s} {statistics.median(r):15.2f} {min(r):8.2f} {max(r):8.2f}")
+    k_us, p_us = rigid_body_us(model, args.steps)
+    print(
+        f"# rigid-body kernels (J, M, nle) {k_us:.2f} us/call vs Pinocchio crba+nle {p_us:.2f} us"
+    )
 
 
 if __name__ == "__main__":

@@ -8,11 +8,14 @@ from the bodies' own velocities, g(q) = dU/dq, v^T (C v) = v^T M_dot v / 2, RNEA
 and a uniform cabin acceleration as changed gravity.
 
 Agreement is stated relative to the largest entry of the reference (entries near zero carry the
-rounding of the large ones): measured <= 3e-15, asserted at 1e-12. The kernels sum in world
-axes, Pinocchio in joint frames, so they agree to rounding, not bit for bit.
+rounding of the large ones): measured <= 8e-15 over 200 samples per model, asserted at 1e-12.
+The kernels sum in world axes, Pinocchio in joint frames, so they agree to rounding, not bit for
+bit.
 """
 
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 import pinocchio as pin
@@ -309,8 +312,7 @@ def test_uniform_cabin_acceleration_is_a_change_of_gravity(any_tree):
     rng = np.random.default_rng(46)
     nv = t.jac.shape[1]
     out = np.zeros(nv)
-    other = RigidTree.__new__(RigidTree)
-    other.__dict__.update({k: np.copy(x) for k, x in t.__dict__.items()})
+    other = copy.deepcopy(t)  # its own tree vector (another gravity) and arrays
     for _ in range(10):
         q, v, acc = rng.uniform(-np.pi, np.pi, nv), rng.uniform(-4.0, 4.0, nv), rng.normal(size=3)
         _at(t, q, v)

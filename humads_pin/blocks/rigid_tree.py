@@ -69,9 +69,8 @@ def tree_vector(model: Any) -> np.ndarray:
                 f"rigid-body kernels: joint {model.names[j]!r} has q index {joint.idx_q} and "
                 f"v index {joint.idx_v}; they must agree (a model of one-coordinate joints)"
             )
-        code, axis = kind
-        if axis is None:
-            axis = tuple(float(x) for x in joint.extract().axis)
+        code, fixed_axis = kind
+        axis = np.asarray(joint.extract().axis if fixed_axis is None else fixed_axis, dtype=float)
         base = HEAD.size + j * JOINT.size
         placement = model.jointPlacements[j]
         inertia = model.inertias[j]

@@ -94,8 +94,8 @@ def kinematics(tree: np.ndarray, q: np.ndarray, omi: np.ndarray, jac: np.ndarray
             [m/rad; 1].
     """
     nj = int(tree[_H.njoints])
-    for c in range(12):
-        omi[0, c] = 0.0
+    for i in range(12):
+        omi[0, i] = 0.0
     omi[0, 0] = 1.0
     omi[0, 4] = 1.0
     omi[0, 8] = 1.0
