@@ -191,3 +191,37 @@ def test_a_batch_whose_process_dies_is_rerun_one_run_per_process(finished, tmp_p
         r.run_id: ("failed" if r.run_id == victim else "ok") for r in runs
     }
     assert "died" in recs[victim].error or "exit" in recs[victim].error
+
+
+def test_fast_paths_give_the_slow_paths_tables_byte_for_byte(finished, tmp_path):
+    """The population as run (batches in forked children, parts remembered by the process that
+    wrote them, the checksum of attributes from their values, the outputs drawn side by side)
+    against the slow paths: every run again in this process, one at a time, and every table
+    rebuilt from the parts read back from disk. sweep.csv, the percentiles and the
+    sensitivity are identical byte for byte."""
+    from humads_pin.experiments.population import (
+        SENSITIVITY_CSV,
+        write_population_outputs,
+    )
+    from humads_pin.experiments.sweep import run_record
+    from humads_pin.store.runs import stored_metrics
+    from humads_pin.store.sweep import SUMMARY_CSV, forget_records, write_csv
+
+    spec, out = finished
+    sp = load_population_spec(spec)
+    runs = plan_population(sp, load_scenario(sp.scenario_path))
+    forget_records()  # nothing remembered: every part read and verified from disk
+    records = read_records(out, runs)
+    assert len(records) == len(runs)
+    for r in runs:  # each run alone, here: the same metrics as the batch's child computed
+        res = run_record(r.scenario, r.condition, r.mode)
+        assert res["status"] == "ok"
+        want = {k: (bool(v) if isinstance(v, int) else v) for k, v in
+                stored_metrics(res["metrics"]).items()}  # fmt: skip
+        assert records[r.run_id].metrics == want
+    slow = tmp_path / "slow"
+    slow.mkdir()
+    write_csv(slow, sp, runs, records)
+    write_population_outputs(slow, sp, runs, records)
+    for name in (SUMMARY_CSV, PERCENTILES_CSV, SENSITIVITY_CSV):
+        assert (slow / name).read_bytes() == (out / name).read_bytes(), name

@@ -37,9 +37,10 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,7 +52,8 @@ from humads_pin.blocks.body import DE_LEVA
 from humads_pin.core.config import from_mapping, quote, read_toml, unknown_key
 from humads_pin.core.errors import InputError
 from humads_pin.core.figures import pyplot
-from humads_pin.core.files import atomic_path
+from humads_pin.core.files import atomic_path, remove_temporaries
+from humads_pin.core.forked import run_split
 from humads_pin.experiments.sweep import SCHEDULER_RE, SweepOutcome, run_planned
 from humads_pin.scenario.conditions import CONDITIONS, plan_runs
 from humads_pin.scenario.scenario import Scenario, default_scenario_path, load_scenario
@@ -651,28 +653,46 @@ def summary_markdown(
 def write_population_outputs(
     out: Path, spec: PopulationSpec, runs: Sequence[RunSpec], records: Mapping[str, Any]
 ) -> list[Path]:
-    """Percentiles CSV, sensitivity CSV, population.md and the bands figure."""
+    """Percentiles CSV, sensitivity CSV, population.md and the bands figure.
+
+    The figure (Matplotlib's import, the drawing: ~1.5 s) and the tables (SALib's import, the
+    sensitivity: ~1 s) are made side by side, in this process and a forked child
+    (``core.forked.run_split``; serially where forking is unsafe): the cores are idle once
+    the runs are done. Each writes its own files atomically."""
     pct = percentile_table(runs, records)
-    sens = sensitivity_table(spec, runs, records)
-    files = [
-        _write_csv(
-            out / PERCENTILES_CSV,
-            pct,
-            ("condition", "mode", "metric", "n", *(f"p{q:g}" for q in PERCENTILES)),
-        ),
-        write_sensitivity_csv(out / SENSITIVITY_CSV, sens),
-    ]
-    md = out / SUMMARY_MD
-    with atomic_path(md) as tmp:
-        tmp.write_text(summary_markdown(spec, pct, sens))
-    files.append(md)
-    if pct:
+    pct_csv = _write_csv(
+        out / PERCENTILES_CSV,
+        pct,
+        ("condition", "mode", "metric", "n", *(f"p{q:g}" for q in PERCENTILES)),
+    )
+
+    def tables() -> None:
+        sens = sensitivity_table(spec, runs, records)
+        write_sensitivity_csv(out / SENSITIVITY_CSV, sens)
+        with atomic_path(out / SUMMARY_MD) as tmp:
+            tmp.write_text(summary_markdown(spec, pct, sens))
+
+    def figure() -> None:
         import matplotlib.pyplot as plt
 
         fig = bands_figure(pct)
-        files.append(save_figure(fig, out / BANDS_FIGURE))
+        save_figure(fig, out / BANDS_FIGURE)
         plt.close(fig)
-    return files
+
+    jobs = {"tables": tables, **({"figure": figure} if pct else {})}
+
+    def work(names: Iterable[str]) -> None:
+        for name in names:
+            jobs[name]()
+
+    run_split(
+        list(jobs),
+        work,
+        processes=len(jobs),
+        cleanup=functools.partial(remove_temporaries, out),  # what a killed child left
+    )
+    files = [pct_csv, out / SENSITIVITY_CSV, out / SUMMARY_MD]
+    return files + ([out / BANDS_FIGURE] if pct else [])
 
 
 def run_population(

@@ -22,16 +22,30 @@ from humads_pin.scenario.scenario import Scenario
 __all__ = ["Models", "nominal_torque", "warm_up_compiled"]
 
 
+#: ``Models.cache_key`` of the scenario parts last asked about, by the parts' ids (the parts
+#: themselves held with it): a population asks for each run's key twice (batching, then the
+#: model cache) and a scenario's JSON costs ~0.5 ms; its runs share the parts (frozen
+#: dataclasses, replaced, never changed in place).
+_KEYS: dict[tuple[int, ...], tuple[tuple[Any, ...], str]] = {}
+_KEYS_MAX = 64
+
+
 class Models:
     """The expensive, reusable parts of a run: the Pinocchio model and the posture table."""
 
     @staticmethod
     def cache_key(scenario: Scenario) -> str:
         """Equal for scenarios that give the same Models (what __init__ reads)."""
-        return json.dumps(
-            to_jsonable([scenario.grip, scenario.column, scenario.simulation, scenario.body]),
-            sort_keys=True,
-        )
+        parts = (scenario.grip, scenario.column, scenario.simulation, scenario.body)
+        ids = tuple(map(id, parts))
+        hit = _KEYS.get(ids)
+        if hit is not None:
+            return hit[1]
+        key = json.dumps(to_jsonable(list(parts)), sort_keys=True)
+        if len(_KEYS) >= _KEYS_MAX:
+            _KEYS.pop(next(iter(_KEYS)))
+        _KEYS[ids] = (parts, key)  # the parts held: their ids stay theirs while cached
+        return key
 
     def __init__(self, scenario: Scenario) -> None:
         self.model = driver_model(scenario.body)  # the bundled URDF, or a scaled body

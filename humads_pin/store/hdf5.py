@@ -179,11 +179,13 @@ def write_group(grp, tree: Mapping[str, Any], scales: Mapping[str, Any] | None =
         if isinstance(val, Mapping):
             write_group(grp.require_group(key), val, scales)
         else:
-            grp.attrs[key] = (
-                val
-                if isinstance(val, (int, float, str, np.number))
-                else json.dumps(to_jsonable(val))
-            )
+            grp.attrs[key] = attr_value(val)
+
+
+def attr_value(val: Any) -> Any:
+    """What :func:`write_group` stores as an attribute for a value that is not a group or a
+    dataset: numbers and strings as they are, anything else as JSON."""
+    return val if isinstance(val, (int, float, str, np.number)) else json.dumps(to_jsonable(val))
 
 
 #: The attributes by which HDF5 dimension scales refer to each other (object references, which
@@ -227,9 +229,10 @@ class Signal:
 
 
 @contextmanager
-def new_hdf5(final: str | Path) -> Iterator[h5py.File]:
+def new_hdf5(final: str | Path, digest: list[str] | None = None) -> Iterator[h5py.File]:
     """An HDF5 file to fill within the block, built in memory and written to ``final``
-    atomically when the block ends (nothing is written if it raises).
+    atomically when the block ends (nothing is written if it raises); ``digest``, when given,
+    gets the sha256 of the bytes written appended.
 
     In memory because HDF5 does not survive its own write errors: on a full disk h5py writes
     from C, reports each failed write again as its objects are freed (a dozen tracebacks) and
@@ -238,7 +241,10 @@ def new_hdf5(final: str | Path) -> Iterator[h5py.File]:
     buf = io.BytesIO()
     with h5py.File(buf, "w") as f:
         yield f
-    write_bytes_atomic(Path(final), buf.getbuffer())
+    data = buf.getbuffer()
+    if digest is not None:
+        digest.append(hashlib.sha256(data).hexdigest())
+    write_bytes_atomic(Path(final), data)
 
 
 def write_hdf5(path: str | Path, tree: Mapping[str, Any], parameters: Any) -> Path:

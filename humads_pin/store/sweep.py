@@ -20,8 +20,10 @@ from __future__ import annotations
 import csv
 import functools
 import hashlib
+import io
 import json
 import math
+import os
 import textwrap
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -32,13 +34,16 @@ import h5py
 import numpy as np
 
 from humads_pin.core.figures import pyplot
+from humads_pin.core.files import to_jsonable
 from humads_pin.core.forked import run_split
 from humads_pin.core.units import pretty_label  # noqa: F401  (re-exported)
 from humads_pin.plots.study import COLOURS
 from humads_pin.scenario.conditions import CONDITIONS
 from humads_pin.scenario.sweep_spec import RunSpec, SweepSpec
 from humads_pin.store.hdf5 import (
+    Signal,
     atomic_path,
+    attr_value,
     copy_group,
     new_hdf5,
     provenance,
@@ -54,7 +59,6 @@ from humads_pin.store.runs import (
     layout_version,
     read_metrics,
     summary_tree,
-    write_result_file,
 )
 
 PARTS_DIR = "sweep.parts"
@@ -105,6 +109,57 @@ def attrs_sha256(f: Any) -> str:
     return h.hexdigest()
 
 
+def _value_bytes(value: Any) -> bytes | None:
+    """:func:`_attr_bytes` of the value h5py reads back for an attribute written as ``value``
+    (:func:`store.hdf5.attr_value`'s result), or None for a value whose reading back this does
+    not reproduce (then the file itself is read)."""
+    if type(value) is str:
+        # A variable-length UTF-8 string; HDF5 ends one at its first NUL.
+        return None if "\0" in value else _attr_bytes(value)
+    if type(value) in (int, float, bool) or (
+        isinstance(value, (np.number, np.bool_)) and not isinstance(value, (str, bytes))
+    ):
+        return _attr_bytes(np.asarray(value))  # h5py stores its NumPy scalar, reads it back
+    return None
+
+
+def tree_attrs_sha256(root_attrs: Mapping[str, Any], tree: Mapping[str, Any]) -> str | None:
+    """:func:`attrs_sha256` of the file that ``root_attrs`` (the root's attributes) and
+    ``tree`` (written by ``store.hdf5.write_group`` into the root) make, computed from the
+    values instead of reading the file back (a part's ~60 attributes take ~4 ms to read);
+    None for a tree with datasets (their checksums, units and dimension scales) or a value
+    :func:`_value_bytes` does not reproduce: then read the file (tests hold the two equal)."""
+    objects: list[tuple[str, dict[str, Any]]] = [("/", dict(root_attrs))]
+
+    def walk(prefix: str, node: Mapping[str, Any], attrs: dict[str, Any]) -> bool:
+        for key, val in node.items():
+            if isinstance(val, Signal):
+                return False
+            if isinstance(val, Mapping):
+                sub: dict[str, Any] = {}
+                objects.append((f"{prefix}{key}", sub))
+                if not walk(f"{prefix}{key}/", val, sub):
+                    return False
+            else:
+                attrs[key] = attr_value(val)
+        return True
+
+    if not walk("", tree, objects[0][1]):
+        return None
+    h = hashlib.sha256()
+    for name, attrs in sorted(objects, key=lambda item: item[0]):
+        h.update(f"{name}\0".encode())
+        for key in sorted(attrs):
+            if (name == "/" and key == ATTRS_CHECKSUM) or key in _SCALE_BOOKKEEPING:
+                continue
+            data = _value_bytes(attrs[key])
+            if data is None:
+                return None
+            h.update(f"{key}\0{len(data)}\0".encode())
+            h.update(data)
+    return h.hexdigest()
+
+
 @dataclass(frozen=True)
 class RunRecord:
     """What a part file says about a finished run (signals are not loaded)."""
@@ -127,10 +182,53 @@ def part_path(out: Path, run_id: str) -> Path:
     return out / PARTS_DIR / f"{run_id}.h5"
 
 
+#: Records of the part files this process wrote or verified: absolute path -> (sha256 of the
+#: file's bytes, its record). A part whose bytes still hash to the same is that record without
+#: opening it (a sweep reads its records three times: to skip what is done, to combine, for a
+#: population's tables); any other part is read and verified whole (:func:`read_records`).
+_KNOWN: dict[str, tuple[str, RunRecord]] = {}
+
+
+def forget_records() -> None:
+    """Empty this process's memory of verified parts (:data:`_KNOWN`)."""
+    _KNOWN.clear()
+
+
+def _record_of(run: RunSpec, result: Mapping[str, Any]) -> RunRecord:
+    """The record :func:`read_records` reads back from the part :func:`write_part` writes for
+    ``result``: metrics as stored (booleans as 0/1, the rest as floats) and read back (0/1 as
+    booleans), in HDF5's attribute order (by name)."""
+    metrics = result.get("metrics", {})
+    wall = result.get("wall_time_s")
+    return RunRecord(
+        run.run_id,
+        str(result["status"]),
+        str(result.get("error", "")),
+        {
+            k: (v if isinstance(v, bool) else float(v))
+            for k, v in sorted(metrics.items(), key=lambda kv: kv[0].encode())
+        },
+        float(wall) if wall is not None else math.nan,
+        bool(result.get("signals")),
+    )
+
+
+#: The last scenario written and its JSON: the runs of one body (its conditions and modes)
+#: share one scenario object, whose conversion is most of a part's own work.
+_LAST_SCENARIO: list[Any] = [None, None]
+
+
+def _scenario_json(scenario: Any) -> Any:
+    if _LAST_SCENARIO[0] is not scenario:
+        _LAST_SCENARIO[:] = [scenario, to_jsonable(scenario)]
+    return _LAST_SCENARIO[1]
+
+
 def write_part(out: Path, run: RunSpec, result: Mapping[str, Any]) -> Path:
     """Write one finished run's part file atomically (``result``: see sweep.run_record): the
     run group of every result file (store/runs.py) plus the sweep's status, error, varied
     values, scenario, warnings and worker."""
+    scenario = _scenario_json(run.scenario) if run.scenario is not None else None
     grp: dict[str, Any] = {
         "run_id": run.run_id,
         "status": result["status"],
@@ -150,36 +248,57 @@ def write_part(out: Path, run: RunSpec, result: Mapping[str, Any]) -> Path:
             plugins=result.get("plugins"),
         ),
         "parameters": {k: (int(v) if isinstance(v, bool) else v) for k, v in run.values},
-        "scenario": run.scenario if run.scenario is not None else "null",
+        # The scenario's JSON, as write_group would make it of the scenario itself.
+        "scenario": json.dumps(scenario) if scenario is not None else "null",
         "warnings": json.dumps(result.get("warnings", [])),
     }
     if "worker" in result:
         grp["worker"] = result["worker"]
+    # to_jsonable of the run's parameters (the scenario's JSON is JSON already).
     params = {
         "run_id": run.run_id,
         "condition": run.condition,
         "mode": run.mode,
-        "values": dict(run.values),
-        "scenario": run.scenario,
+        "values": to_jsonable(dict(run.values)),
+        "scenario": scenario,
     }
     final = part_path(out, run.run_id)
-    with atomic_path(final) as tmp:
-        write_result_file(tmp, {"run": grp}, params)
-        with h5py.File(tmp, "r+") as f:  # the checksum of what reads back
-            f.attrs[ATTRS_CHECKSUM] = attrs_sha256(f)
+    # What store/runs.py write_result_file writes (provenance, parameters, layout version, the
+    # tree), built in memory with the attributes' checksum, then written once.
+    root = {**provenance(), "parameters": json.dumps(params, sort_keys=True)}
+    tree = {LAYOUT_ATTR: LAYOUT_VERSION, "run": grp}
+    digest: list[str] = []
+    with new_hdf5(final, digest) as f:
+        for k, v in root.items():
+            f.attrs[k] = v
+        write_group(f, tree)
+        # The checksum of what reads back: from the values, else from the file itself.
+        f.attrs[ATTRS_CHECKSUM] = tree_attrs_sha256(root, tree) or attrs_sha256(f)
+    _KNOWN[os.path.abspath(final)] = (digest[0], _record_of(run, result))
     return final
 
 
 def read_records(out: Path, runs: Sequence[RunSpec]) -> dict[str, RunRecord]:
     """Records of the planned runs that have a readable part file. A part of a layout this
-    code cannot read (a newer humads-pin's) is refused (InputError naming its version)."""
+    code cannot read (a newer humads-pin's) is refused (InputError naming its version).
+
+    A part counts only if every byte of it reads back and matches its checksums; a part this
+    process already wrote or verified counts when its bytes hash to the same as then."""
     recs = {}
     for r in runs:
         p = part_path(out, r.run_id)
-        if not p.is_file():
+        try:
+            data = p.read_bytes()
+        except OSError:
+            continue  # no part (or not a file): the run is not done
+        sha = hashlib.sha256(data).hexdigest()
+        key = os.path.abspath(p)
+        known = _KNOWN.get(key)
+        if known is not None and known[0] == sha and known[1].run_id == r.run_id:
+            recs[r.run_id] = known[1]
             continue
         try:
-            with h5py.File(p, "r") as f:
+            with h5py.File(io.BytesIO(data), "r") as f:  # the bytes hashed are those verified
                 layout_version(f, p)
                 g = f["run"]
                 # A part counts only if every byte of it reads back and matches its checksums:
@@ -188,7 +307,7 @@ def read_records(out: Path, runs: Sequence[RunSpec]) -> dict[str, RunRecord]:
                 if str(f.attrs.get(ATTRS_CHECKSUM, "")) != attrs_sha256(f):
                     continue
                 verify_datasets(g)
-                recs[r.run_id] = RunRecord(
+                rec = RunRecord(
                     r.run_id,
                     str(g.attrs["status"]),
                     str(g.attrs.get("error", "")),
@@ -198,6 +317,8 @@ def read_records(out: Path, runs: Sequence[RunSpec]) -> dict[str, RunRecord]:
                 )
         except (OSError, KeyError):
             continue  # unreadable or damaged part: the run counts as not done (re-run)
+        recs[r.run_id] = rec
+        _KNOWN[key] = (sha, rec)
     return recs
 
 
