@@ -28,6 +28,7 @@ from humads_pin.blocks.road import Arc, Straight, build_path
 from humads_pin.blocks.road_frame import PathRoadFrame, StraightRoadFrame
 from humads_pin.blocks.vehicle import VehicleParams, stability_factor
 from humads_pin.cli import group
+from humads_pin.sim import loop as sim_loop
 from humads_pin.sim.builder import curvature_gain
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -266,9 +267,11 @@ class Eq2:
 
 
 @pytest.mark.parametrize("scenario", ["overtake", "lane_departure"])
-def test_a_users_file_law_reproduces_the_paper_exactly(tmp_path, scenario):
+def test_a_users_file_law_reproduces_the_paper_exactly(tmp_path, scenario, monkeypatch):
     """A law from a user's file (relative to the TOML's folder) that re-implements eq. 2 from
-    the observation gives the paper's run to the last bit (manual, tense)."""
+    the observation gives the paper's run to the last bit (manual, tense), both run block by
+    block (a plug-in law always is); the paper's run compiled end to end agrees to rounding
+    (its rigid-body terms are numba's, not Pinocchio's)."""
     (tmp_path / "laws").mkdir()
     (tmp_path / "laws" / "eq2.py").write_text(EQ2)
     text = (ROOT / "scenarios" / f"{scenario}.toml").read_text()
@@ -285,9 +288,12 @@ def test_a_users_file_law_reproduces_the_paper_exactly(tmp_path, scenario):
     paper = dataclasses.replace(
         user, driver=dataclasses.replace(user.driver, steering="paper", params={})
     )
+    compiled = h.run("mc", "tense", scenario=paper)
+    monkeypatch.setattr(sim_loop, "compiled_plan", lambda b: "compiled loop off (test)")
     a, b = h.run("mc", "tense", scenario=user), h.run("mc", "tense", scenario=paper)
     assert np.array_equal(a.signals["steering_angle"], b.signals["steering_angle"])
     assert np.array_equal(a.signals["y"], b.signals["y"])
+    np.testing.assert_allclose(compiled.signals["y"], b.signals["y"], rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize(

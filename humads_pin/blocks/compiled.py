@@ -357,6 +357,11 @@ def _make_core_step(kernels_digest: str) -> Any:
 
 
 _core_step = _make_core_step(source_digest())
+#: The fused step, for a loop compiled around it (sim/compiled_loop.py calls it from numba):
+#: ``core_step(m_up, nle, jac, omi, q, v, par, coef, w, d_raw, d_raw_dot, d_raw_ddot,
+#: wheel_torque, step_no, f_cab, st, gst) -> rc``, :data:`RC_OK` when the step went through.
+core_step = _core_step
+RC_OK = _RC_OK
 
 
 def _dummy_args(njoints: int = NV + 1, n_int: int = 200) -> tuple[Any, ...]:
@@ -525,10 +530,15 @@ class CompiledCore:
         par[PAR.wheel_joint] = model.getJointId(WHEEL_JOINT)
         par[PAR.span("rim_offset0")] = plant.rim_offset0.ravel()
         self._par = par
+        #: The fused step's parameter vector (:data:`PAR`), spline coefficients and work vector
+        #: (:data:`WORK`), for a loop that calls the step itself (sim/compiled_loop.py).
+        self.parameters = par
         self._gst = plant.grip_state
         self._advance_clock = plant.advance_clock  # bound once: called every step
         self._coef = np.array(table.spline_coefficients, dtype=np.float64, order="C")
         self._w = np.zeros(WORK.size)
+        self.coefficients = self._coef
+        self.work = self._w
         self.tau = self._w[WORK.span("joint_torque")]
         self.q_d = self._w[WORK.span("joint_angle_desired")]
         self.hand_force = self._w[WORK.span("hand_force")]

@@ -403,6 +403,12 @@ class ArmWheelPlant:
         """Steps taken since the last :meth:`set_state` (the divergence check runs every 64)."""
         return self._steps
 
+    def set_clock(self, t_s: float, steps: int) -> None:
+        """Set the time [s] and the step count, for a loop that advanced ``q`` and ``v`` over
+        many steps itself (sim/compiled_loop.py)."""
+        self.t_s = float(t_s)
+        self._steps = int(steps)
+
     def advance_clock(self) -> None:
         """Count one step and advance the time by dt, for an engine that advanced ``q`` and
         ``v`` itself (the compiled core); :meth:`advance` does it on its own."""

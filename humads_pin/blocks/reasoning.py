@@ -44,9 +44,12 @@ from humads_pin.blocks.driver.laws import PaperLaw
 from humads_pin.blocks.driver.protocol import call_law, observation
 from humads_pin.blocks.road_frame import NAN_FRAME, RoadFrame, RoadFrameSource, StraightRoadFrame
 from humads_pin.core.errors import InputError, SimulationError, check_positive
+from humads_pin.kernels.reasoning import SNAP as _SNAP
+from humads_pin.kernels.reasoning import delay_slots
+from humads_pin.kernels.reasoning import pedal_command as _pedal_kernel
 
-# Delays within this fraction of a sample of a whole number of samples are taken as exact.
-_SNAP = 1e-9
+# Eq. 1's kernel's Python source (one call an outer step; the compiled loop inlines the kernel).
+_pedal_command = _pedal_kernel.py_func
 
 
 class DelayLine:
@@ -65,7 +68,7 @@ class DelayLine:
         self._inv_dt = 1.0 / self._dt
         self._history = check_positive("history_s", history_s, allow_zero=True)
         # Two extra slots: the newest sample and the neighbour needed to interpolate at history_s.
-        self._n = math.ceil(self._history * self._inv_dt - _SNAP) + 2
+        self._n = delay_slots(self._dt, self._history)
         self._empty = initial_value is None
         self._buf = [0.0 if initial_value is None else float(initial_value)] * self._n
         self._head = 0  # index of the newest sample
@@ -207,6 +210,21 @@ class PathDeviation(RoadFrameSource, Protocol):
     gust."""
 
     s_m: float
+
+
+class StraightRoadSpec(NamedTuple):
+    """An agent's eqs. 1-2 on the straight road with the paper's law, as plain values
+    (:meth:`TaskReasoning.straight_road_spec`)."""
+
+    params: ReasoningParams  # eqs. 1-2's parameters (tau_p, tau_sw, ...)
+    dt_s: float  # update period [s]
+    half_width_s: float  # the continuation's central-difference half width [s]
+    frozen_steering_rad: float | None  # the frozen command [rad], or None (eq. 2)
+    x_of_t: Callable[[float], float]  # reference position [m] vs reference time [s]
+    v_of_t: Callable[[float], float]  # reference speed [m/s]
+    target_of_t: Callable[[float], float]  # eq. 2's y_d [m]
+    gain_rad_per_m: float  # eq. 2's h [rad/m] (NaN when frozen with another law)
+    gaze_time_s: float  # eq. 2's T_p [s] (NaN likewise)
 
 
 class ReasoningOutput(NamedTuple):
@@ -357,8 +375,9 @@ class TaskReasoning:
         f = frame.update(t_s, x_m, y_m, psi_rad, speed_mps, self._tp)
         s_m = f.s_m if self._path is not None else x_m  # eq. 1 along the path on a road
         # D_hw - D_hw^d with the virtual lead x_ref + T_hw V_ref (module docstring).
-        gap_error = self._x_of_t(t_s) - s_m + self._thw * (v_ref - speed_mps)
-        self._pedal.push(self._hd * gap_error + self._hv * (v_ref - speed_mps))
+        self._pedal.push(
+            _pedal_command(self._hd, self._hv, self._thw, self._x_of_t(t_s), s_m, v_ref, speed_mps)
+        )
         raw = self._pedal._at(self._tau_p)  # both delays are the lines' own, checked once
         pedal = min(100.0, max(-100.0, raw))
         frozen = self._frozen
@@ -396,6 +415,32 @@ class TaskReasoning:
             self._acc = DelayLine(self.dt_s, 2.0 * self._tau_sw)
         self._rate.push(rate)
         self._acc.push(acc)
+
+    def straight_road_spec(self) -> StraightRoadSpec | None:
+        """What the closed loop compiled end to end (sim/compiled_loop.py) needs to run this
+        agent's eqs. 1-2 itself: its parameters, reference functions and eq. 2's gains, when
+        the agent is fresh (not yet updated), on the straight road, with the paper's law (or
+        frozen) and a derivative half width; else None (the loop then calls :meth:`update`)."""
+        law = self._law
+        if (
+            self._t_prev is not None
+            or self._path is not None
+            or not isinstance(self._frame, StraightRoadFrame)
+            or self._hw is None
+            or (self._frozen is None and type(law) is not PaperLaw)
+        ):
+            return None
+        return StraightRoadSpec(
+            self.params,
+            self.dt_s,
+            self._hw,
+            self._frozen,
+            self._x_of_t,
+            self._v_of_t,
+            self._frame.target_offset_m,
+            law.steering_gain_rad_per_m if type(law) is PaperLaw else math.nan,
+            law.gaze_time_s if type(law) is PaperLaw else math.nan,
+        )
 
     def reference_at(self, since_update_s: float) -> tuple[float, float, float]:
         """The steering reference [rad], rate [rad/s] and acceleration [rad/s^2] a time

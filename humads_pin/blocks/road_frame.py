@@ -25,6 +25,7 @@ from collections.abc import Callable
 from typing import NamedTuple, Protocol
 
 from humads_pin.blocks.road import Path
+from humads_pin.kernels.reasoning import predicted_offset as _predicted_kernel
 
 __all__ = [
     "NAN_FRAME",
@@ -34,6 +35,9 @@ __all__ = [
     "StraightRoadFrame",
     "wrap_angle",
 ]
+
+# Eq. 2's y* kernel's Python source (the compiled loop inlines the kernel itself).
+_predicted_offset = _predicted_kernel.py_func
 
 
 class RoadFrame(NamedTuple):
@@ -145,7 +149,7 @@ class StraightRoadFrame:
 
     def predicted_offset_m(self, beta_rad: float, gaze_s: float) -> float:
         """Abe's small-angle form of eq. 2, ``y + T_p V (beta + psi)`` [m] (the paper's)."""
-        return self._y + gaze_s * self._v * (beta_rad + self._psi)
+        return float(_predicted_offset(self._y, gaze_s, self._v, beta_rad, self._psi))
 
     def desired_point(self, distance_m: float, t_ref_s: float) -> tuple[float, float]:
         """(x + D, y_d(t + D / V)) [m]: the time-based reference reached at the car's speed."""

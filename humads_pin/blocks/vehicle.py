@@ -487,6 +487,23 @@ class Vehicle:
             self.t_s = float(t_s)
 
     @property
+    def compiled(self) -> bool:
+        """Whether :meth:`step` runs the RK4 kernel compiled (else its Python source)."""
+        return self._compiled is _rk4_kernel
+
+    @property
+    def kernel_parameters(self) -> tuple[float, ...]:
+        """The RK4 kernel's parameter tuple (kernels/bicycle.py): 2 K_f, 2 K_r [N/rad], l_f,
+        l_r [m], m [kg], I_z [kg m^2], rolling resistance [N], 0.5 rho C_d A [kg/m]."""
+        return self._p
+
+    @property
+    def rk4_bound_per_speed(self) -> float:
+        """|trace A| V [m/s^2]: the lateral eigenvalues' bound times the speed; :meth:`step`
+        refuses a step dt [s] with dt times this above RK4_STABILITY_LIMIT V (RK4 stability)."""
+        return float(self._lam_per_v)
+
+    @property
     def state(self) -> np.ndarray:
         """Copy of the state, order :data:`STATE_NAMES`."""
         return np.array((self._x, self._y, self._psi, self._beta, self._r, self._v))

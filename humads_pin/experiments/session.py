@@ -122,6 +122,7 @@ class Session:
         wheel at rest, no loads; the averaged angle NaN)."""
         b = build(self.scenario, self.condition, self.gains, self.models, self.external)
         self._blocks = b
+        b.loop = "OuterLoop, step by step (a session: the caller acts between outer steps)"
         self._loop = OuterLoop(b)
         self._j = 0
         self._begun = False

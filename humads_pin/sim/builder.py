@@ -139,6 +139,11 @@ class Reasonings:
                 pedal = ads_pedal
         return pedal
 
+    @property
+    def ads_drives_pedal(self) -> bool:
+        """Whether the ADS's own pedal drives the car (hands off, its own reasoning)."""
+        return self._ads_drives
+
     def arc_length_m(self) -> float:
         """The car's arc length along the driver's path at the last update [m] (NaN without a
         path: the time-based reference)."""
@@ -462,6 +467,8 @@ class Blocks:
     timing: RunTiming
     #: Gravity torques of the nominal posture [N m] (the metrics' zero of workload).
     nominal_torque_nm: np.ndarray
+    #: How the loop ran them (set by sim/loop.py ``run_blocks``, recorded in the provenance).
+    loop: str = "not run"
 
 
 def build(

@@ -38,6 +38,7 @@ from humads_pin.blocks.controller import DriverGains
 from humads_pin.scenario.conditions import HANDS_OFF_MODE, Condition
 from humads_pin.scenario.scenario import Scenario
 from humads_pin.sim.builder import Blocks, build
+from humads_pin.sim.compiled_loop import CompiledPlan, compiled_plan, run_compiled
 from humads_pin.sim.diagram import (
     OUTER,
     PHYSICS,
@@ -109,10 +110,21 @@ def run_blocks(b: Blocks) -> tuple[dict[str, np.ndarray], float]:
     returns the logged signals (SIGNALS, arrays of one row per physics step) and the loop's
     wall time [s]."""
     loop = OuterLoop(b)
+    plan = compiled_plan(b)
     wall0 = time.perf_counter()
-    for j in range(loop.n_outer):
-        loop.begin(j)
-        loop.advance(j)
+    # The whole run in one compiled call when every block is a built-in it has; else (or to
+    # reproduce a failure with the blocks' own message) the blocks one by one.
+    if isinstance(plan, str) or not loop.run_compiled(plan):
+        b.loop = (
+            f"OuterLoop, block by block ({plan})"
+            if isinstance(plan, str)
+            else ("OuterLoop, block by block (replaying a failed compiled run)")
+        )
+        for j in range(loop.n_outer):
+            loop.begin(j)
+            loop.advance(j)
+    else:
+        b.loop = "compiled end to end (sim/compiled_loop.py)"
     loop.finish()
     wall = time.perf_counter() - wall0
     return loop.signals(), wall
@@ -181,6 +193,16 @@ class OuterLoop:
             tm.dt_s, tm.every, tm.n_steps, tm.t0_s, plant.q, plant.v, plant.q[:na],
             plant.road_angle, b.reasoning.driver.reference_at, b.arm.step, b.arm.outputs,
             b.ads.torque, self.loop_log, self.arm_log, self.joint_log,
+        )  # fmt: skip
+
+    def run_compiled(self, plan: CompiledPlan) -> bool:
+        """The whole run at once, compiled (sim/compiled_loop.py), into this loop's logs;
+        False when it failed and the blocks are back at their start (run :meth:`begin` and
+        :meth:`advance` then)."""
+        return run_compiled(
+            self.blocks, plan, self.outer_log, np.array(self._outer_index, dtype=np.int64),
+            self.loop_log, np.array(self._loop_index, dtype=np.int64), self.arm_log,
+            self.joint_log,
         )  # fmt: skip
 
     def first_step(self, j: int) -> int:

@@ -105,7 +105,7 @@ def plugin_files(blocks: Blocks) -> dict[str, str]:
 
 def implementations(blocks: Blocks) -> dict[str, str]:
     """Block name -> what the builder built for it in this run (module docstring)."""
-    out = {CLOCK: "the closed loop's clock (sim/loop.py)"}
+    out = {CLOCK: f"the closed loop's clock (sim/loop.py): {blocks.loop}"}
     for b in BLOCKS:
         obj = getattr(blocks, b.name)
         text = _summary(obj)

@@ -10,7 +10,12 @@ from humads_pin.blocks.ads.paper import PaperAds
 from humads_pin.blocks.ads.protocol import AdsObservation, SteeringAssist, check_torque
 from humads_pin.core.config import clip
 from humads_pin.core.errors import SimulationError
-from humads_pin.kernels.ads import eq9_torque, saturate
+from humads_pin.kernels.ads import eq9_torque as _eq9_kernel
+from humads_pin.kernels.ads import saturate as _saturate_kernel
+
+# The kernels' Python source: one call each physics step, cheaper than numba's dispatch.
+eq9_torque = _eq9_kernel.py_func
+saturate = _saturate_kernel.py_func
 
 
 class SteeringActuator:

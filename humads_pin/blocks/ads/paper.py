@@ -16,7 +16,10 @@ from typing import Any
 from humads_pin.blocks.ads.protocol import AdsObservation
 from humads_pin.blocks.reasoning import ADS_CONFLICT_II_PARAMS, ReasoningParams
 from humads_pin.core.errors import InputError, check_positive
-from humads_pin.kernels.ads import eq9_torque
+from humads_pin.kernels.ads import eq9_torque as _eq9_kernel
+
+#: Eq. 9's kernel's Python source (cheaper than numba's dispatch from Python).
+eq9_torque = _eq9_kernel.py_func
 
 
 @dataclass(frozen=True)

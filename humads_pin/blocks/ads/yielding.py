@@ -34,12 +34,18 @@ value below is ESTIMATE, with its reason.
 
 from __future__ import annotations
 
-import math
-
 from humads_pin.blocks.ads.paper import AdsParams
 from humads_pin.blocks.ads.protocol import AdsObservation
 from humads_pin.core.errors import InputError, check_positive
-from humads_pin.kernels.ads import eq9_torque
+from humads_pin.kernels.ads import eq9_torque as _eq9_kernel
+from humads_pin.kernels.ads import new_yield_state
+from humads_pin.kernels.ads import target_authority as _target_kernel
+from humads_pin.kernels.ads import yielding_authority as _authority_kernel
+
+# The kernels' Python source: one call each physics step, cheaper than numba's dispatch.
+_eq9 = _eq9_kernel.py_func
+_target = _target_kernel.py_func
+_authority = _authority_kernel.py_func
 
 
 class YieldingAds:
@@ -62,9 +68,7 @@ class YieldingAds:
     """
 
     __slots__ = (
-        "_a",
-        "_t_prev",
-        "_yielded",
+        "state",
         "authority",
         "full_yield_torque_nm",
         "gain_nm_per_rad",
@@ -98,42 +102,35 @@ class YieldingAds:
         self.min_authority = float(min_authority)
         self.yield_time_s = check_positive("yield_time_s", yield_time_s)
         self.recover_time_s = check_positive("recover_time_s", recover_time_s)
-        self._a = 1.0
-        self._t_prev: float | None = None
-        self._yielded = False
+        #: The law's state (kernels/ads.py YIELD_STATE): authority, last call, latch (the
+        #: compiled loop advances it in place).
+        self.state = new_yield_state()
         #: The authority of the last call (0..1).
         self.authority = 1.0
 
     def reset(self, scenario: object) -> None:
         """Full authority at the start of a run."""
-        self._a, self._t_prev, self.authority, self._yielded = 1.0, None, 1.0, False
+        self.state = new_yield_state()
+        self.authority = 1.0
 
     def target_authority(self, opposing_torque_nm: float) -> float:
         """The authority a* the assist moves towards for an opposing driver torque [N m]."""
-        t0, t1, amin = self.onset_torque_nm, self.full_yield_torque_nm, self.min_authority
-        if opposing_torque_nm <= t0:
-            return 1.0
-        if opposing_torque_nm >= t1:
-            return amin
-        return 1.0 - (1.0 - amin) * (opposing_torque_nm - t0) / (t1 - t0)
+        return float(
+            _target(
+                opposing_torque_nm,
+                self.onset_torque_nm,
+                self.full_yield_torque_nm,
+                self.min_authority,
+            )
+        )
 
     def torque(self, obs: AdsObservation) -> float:
-        """Column torque [N m]: eq. 9 times the current authority."""
-        t9 = eq9_torque(self.gain_nm_per_rad, obs.wheel_angle_rad, obs.reference_steering_rad)
-        opposing = -obs.sensor_torque_nm if t9 > 0.0 else obs.sensor_torque_nm if t9 < 0.0 else 0.0
-        agree = abs(t9) <= self.onset_torque_nm
-        if opposing >= self.full_yield_torque_nm:
-            self._yielded = True  # the driver means it: hand over (docstring)
-        elif agree:
-            self._yielded = False
-        target = self.min_authority if self._yielded else self.target_authority(max(0.0, opposing))
-        if target > self._a and not agree:
-            target = self._a  # no recovery while driver and assist still disagree
-        dt = 0.0 if self._t_prev is None else obs.time_s - self._t_prev
-        self._t_prev = obs.time_s
-        tau = self.yield_time_s if target < self._a else self.recover_time_s
-        # Exact first-order step for a target held over dt (stable for any dt).
-        if dt > 0.0:
-            self._a = target + (self._a - target) * math.exp(-dt / tau)
-        self.authority = self._a
-        return self._a * t9
+        """Column torque [N m]: eq. 9 times the current authority (kernels/ads.py
+        ``yielding_authority``, the law of the module docstring)."""
+        t9 = _eq9(self.gain_nm_per_rad, obs.wheel_angle_rad, obs.reference_steering_rad)
+        a = _authority(
+            self.state, self.onset_torque_nm, self.full_yield_torque_nm, self.min_authority,
+            self.yield_time_s, self.recover_time_s, t9, obs.sensor_torque_nm, obs.time_s,
+        )  # fmt: skip
+        self.authority = a
+        return a * t9

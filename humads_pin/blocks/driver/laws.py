@@ -12,6 +12,10 @@ import math
 
 from humads_pin.blocks.driver.protocol import DriverObservation
 from humads_pin.core.errors import InputError, check_positive
+from humads_pin.kernels.reasoning import gaze_steering as _gaze_kernel
+
+# Eq. 2's kernel's Python source (the compiled loop inlines the kernel itself).
+_gaze_steering = _gaze_kernel.py_func
 
 __all__ = ["MacAdamLaw", "PaperLaw", "TwoPointLaw"]
 
@@ -34,8 +38,10 @@ class PaperLaw:
     def steering(self, obs: DriverObservation) -> float:
         """h y_srm [rad]."""
         tp = self.gaze_time_s
-        return self.steering_gain_rad_per_m * (
-            obs.lateral_target_m(tp) - obs.predicted_offset_m(tp)
+        return float(
+            _gaze_steering(
+                self.steering_gain_rad_per_m, obs.lateral_target_m(tp), obs.predicted_offset_m(tp)
+            )
         )
 
 

@@ -1,0 +1,574 @@
+"""The closed loop compiled end to end for the built-in blocks: one numba call per run.
+
+:class:`~humads_pin.sim.loop.OuterLoop` runs the diagram (sim/diagram.py) block by block from
+Python; a run's ~1100 outer steps and ~4400 physics steps then cost ~60 % of its time in
+Python calls between fast kernels (docs/performance.md). This module runs the *same* loop body,
+in the same order with the same kernels, inside one compiled function, :func:`_run`, whenever
+every block of the run is one it knows (:func:`compiled_plan` says which and why not):
+
+- reference: the time-based trace (the overtaking study), sampled on the outer grid in Python
+  before the run, by the reference block itself (``RunReference``'s grid samples);
+- reasoning: eqs. 1-2 (kernels/reasoning.py) for the driver (the paper's law, or frozen) and
+  the ADS, each with its pedal and steering delay lines;
+- loads: none; cabin: none; steering: the paper's column;
+- ADS: none, the paper's eq. 9 or the yielding assist (kernels/ads.py), behind the actuator's
+  limit;
+- arm: the compiled engine's fused step (blocks/compiled.py ``core_step``) on the rigid-body
+  terms of kernels/rigid_body.py (instead of Pinocchio's ``crba`` and ``nonLinearEffects``
+  called from Python);
+- vehicle: the linear bicycle model's RK4 (kernels/bicycle.py).
+
+Anything else (a road, a gust, cabin loads, the EPS, a plug-in law or assist, the single-track
+car, the reference engine, a step-wise session, hands off) runs in ``OuterLoop``: Python is then
+called for those blocks only where they are. The logs have the same layout either way (the
+loop allocates them), and ``tests/test_compiled_loop.py`` checks every signal of every
+condition against ``OuterLoop`` on the compiled engine (1e-9; they differ only by the
+rigid-body terms' rounding) and on the reference engine.
+
+Errors: the compiled run stops at the first failure (a reasoning output or a vehicle input not
+finite, the vehicle's RK4 limit or speed floor, the planner leaving its table, a singular step,
+the divergence bound) and hands the run back to ``OuterLoop`` from its initial state, which
+reproduces it and raises the readable blocks' own message (exit 3): a failing run costs two
+runs, a passing one nothing.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from humads_pin.blocks.ads.block import NoAssist, PaperAssist, PluginAssist
+from humads_pin.blocks.ads.yielding import YieldingAds
+from humads_pin.blocks.arm import CompiledArm
+from humads_pin.blocks.compiled import OUTPUT, PAR, RC_OK, WORK, core_step
+from humads_pin.blocks.crosswind import NoLoads
+from humads_pin.blocks.reasoning import StraightRoadSpec
+from humads_pin.blocks.reference import RunReference
+from humads_pin.blocks.rigid_tree import tree_vector
+from humads_pin.blocks.steering import PaperColumn
+from humads_pin.blocks.vehicle import MIN_SPEED_MPS, RK4_STABILITY_LIMIT, Vehicle
+from humads_pin.kernels import source_digest
+from humads_pin.kernels.ads import eq9_torque, new_yield_state, saturate, yielding_authority
+from humads_pin.kernels.bicycle import rk4_step, tyre_forces
+from humads_pin.kernels.grip import GRIP_STATE
+from humads_pin.kernels.layout import Layout
+from humads_pin.kernels.reasoning import (
+    delay_at,
+    delay_derivatives,
+    delay_push,
+    gaze_steering,
+    new_delay,
+    pedal_command,
+    predicted_offset,
+)
+from humads_pin.kernels.rigid_body import WORK_COLS, YO_COLS, dynamics
+from humads_pin.kernels.steering import STEER
+from humads_pin.sim.builder import Blocks, NoCabin
+
+__all__ = ["CompiledPlan", "compiled_plan", "run_compiled"]
+
+#: An agent's reasoning parameters (blocks/reasoning.py ReasoningParams): T_hw^d [s], H_D,
+#: H_V, tau_p [s], h [rad/m], T_p [s], tau_sw [s], the derivative half width [s], whether its
+#: steering is frozen (1.0) and at which angle [rad].
+REASON = Layout(
+    (
+        ("thw", 1),
+        ("hd", 1),
+        ("hv", 1),
+        ("tau_p", 1),
+        ("h", 1),
+        ("tp", 1),
+        ("tau_sw", 1),
+        ("hw", 1),
+        ("frozen", 1),
+        ("frozen_rad", 1),
+    )
+)
+#: The assist (kind 0 none, 1 eq. 9, 2 yielding): K_GADS [N m/rad], the actuator's limit [N m],
+#: then the yielding law's onset and full-yield torques [N m], minimum authority, yield and
+#: recovery time constants [s].
+ASSIST = Layout(
+    (
+        ("kind", 1),
+        ("gain", 1),
+        ("limit", 1),
+        ("onset", 1),
+        ("full", 1),
+        ("amin", 1),
+        ("tau_yield", 1),
+        ("tau_recover", 1),
+    )
+)
+#: The linear car (blocks/vehicle.py Vehicle): its kernel tuple (2 K_f, 2 K_r, l_f, l_r, m, I_z,
+#: F_rr, k_a), 1/i_s, the RK4 bound |trace A| V, the pedal map's drive and brake
+#: accelerations [m/s^2].
+CAR = Layout(
+    (
+        ("p", 8),
+        ("inv_ratio", 1),
+        ("lam_per_v", 1),
+        ("max_drive", 1),
+        ("max_brake", 1),
+    )
+)
+#: What the run leaves: its return code (0, else why it stopped), the outer step it reached,
+#: the physics steps taken and the plant's clock [s] (both from their values at the start),
+#: and the actuator's saturated flag of the last step (1.0).
+STATUS = Layout((("rc", 1), ("outer", 1), ("steps", 1), ("t_s", 1), ("saturated", 1)))
+_RE = REASON.offsets
+_AS = ASSIST.offsets
+_CA = CAR.offsets
+_SS = STATUS.offsets
+_W_OUT = OUTPUT.size
+_W_SENSOR = OUTPUT.offsets.sensor_torque
+
+#: Return codes of the run beyond the core's (blocks/compiled.py _RC_*, LAPACK-style > 0).
+_RC_REASONING = -10
+_RC_VEHICLE_INPUT = -11
+_RC_VEHICLE_RK4 = -12
+_RC_VEHICLE_STATE = -13
+
+
+@njit(cache=True, inline="always")
+def _reason(
+    rp: np.ndarray,
+    pedal_line: np.ndarray,
+    steer_line: np.ndarray,
+    x_ref: float,
+    v_ref: float,
+    target: float,
+    x: float,
+    y: float,
+    psi: float,
+    beta: float,
+    speed: float,
+    out: np.ndarray,
+) -> bool:
+    """One update of an agent's eqs. 1-2 (TaskReasoning.update on the straight road): fills
+    ``out`` with (pedal [%], delta_sw^r [rad], its continuation r0, r1, r2); False when the
+    outputs are not finite."""
+    cmd = pedal_command(rp[_RE.hd], rp[_RE.hv], rp[_RE.thw], x_ref, x, v_ref, speed)
+    delay_push(pedal_line, cmd)
+    raw = delay_at(pedal_line, rp[_RE.tau_p])
+    pedal = min(100.0, max(-100.0, raw))
+    if rp[_RE.frozen] > 0.5:
+        delay_push(steer_line, rp[_RE.frozen_rad])
+    else:
+        y_star = predicted_offset(y, rp[_RE.tp], speed, beta, psi)
+        delay_push(steer_line, gaze_steering(rp[_RE.h], target, y_star))
+    tau = rp[_RE.tau_sw]
+    steer = delay_at(steer_line, tau)
+    if not math.isfinite(raw + steer):
+        return False
+    r0, r1, r2 = delay_derivatives(steer_line, tau, rp[_RE.hw])
+    out[0], out[1], out[2], out[3], out[4] = pedal, steer, r0, r1, r2
+    return True
+
+
+@njit(cache=True)
+def _dynamics(
+    tree: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    omi: np.ndarray,
+    jac: np.ndarray,
+    yo: np.ndarray,
+    ycrb: np.ndarray,
+    m_mat: np.ndarray,
+    nle: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """The rigid-body terms of a step (kernels/rigid_body.py ``dynamics``) as a function of its
+    own: compiled once, called by :func:`_run` (inlining it there would triple the compile
+    time for no measurable speed)."""
+    dynamics(tree, q, v, omi, jac, yo, ycrb, m_mat, nle, work)
+
+
+def _make_run(kernels_digest: str) -> Any:
+    """The run, its numba cache keyed by the kernels' source as the core's is."""
+
+    @njit(cache=True)
+    def _run(
+        dt: float,
+        every: int,
+        n: int,
+        t0: float,
+        ref: np.ndarray,
+        drv: np.ndarray,
+        drv_pedal: np.ndarray,
+        drv_steer: np.ndarray,
+        ads_own: bool,
+        ads: np.ndarray,
+        ads_pedal: np.ndarray,
+        ads_steer: np.ndarray,
+        assist: np.ndarray,
+        vs: np.ndarray,
+        car: np.ndarray,
+        tree: np.ndarray,
+        q: np.ndarray,
+        v: np.ndarray,
+        par: np.ndarray,
+        coef: np.ndarray,
+        w: np.ndarray,
+        m_up: np.ndarray,
+        nle: np.ndarray,
+        jac: np.ndarray,
+        omi: np.ndarray,
+        yo: np.ndarray,
+        ycrb: np.ndarray,
+        rb_work: np.ndarray,
+        f_cab: np.ndarray,
+        st: np.ndarray,
+        gst: np.ndarray,
+        outer_log: np.ndarray,
+        outer_idx: np.ndarray,
+        loop_log: np.ndarray,
+        loop_idx: np.ndarray,
+        arm_log: np.ndarray,
+        joint_log: np.ndarray,
+        ystate: np.ndarray,
+        status: np.ndarray,
+    ) -> None:
+        """The whole run (module docstring); ``status`` (:data:`STATUS`) says how it ended."""
+        _ = kernels_digest  # part of the cache key only
+        na = q.shape[0] - 1
+        wi = na
+        n_outer = (n - 1) // every + 1
+        x_c, y_c, psi_c, r_c, v_c = (
+            outer_idx[0], outer_idx[1], outer_idx[2], outer_idx[3], outer_idx[4]
+        )  # fmt: skip
+        ay_c, yref_c, vref_c, pedal_c = outer_idx[5], outer_idx[6], outer_idx[7], outer_idx[8]
+        steer_c, pin_c, draw_c, yads_c, tads_c = (
+            loop_idx[0], loop_idx[1], loop_idx[2], loop_idx[3], loop_idx[4]
+        )  # fmt: skip
+        kind = int(assist[_AS.kind])
+        gain, limit = assist[_AS.gain], assist[_AS.limit]
+        p = car[_CA.p : _CA.p + 8]
+        kf2, kr2, lf, lr, mass = p[0], p[1], p[2], p[3], p[4]
+        inv_ratio = car[_CA.inv_ratio]
+        steps = int(status[_SS.steps])
+        t_plant = status[_SS.t_s]
+        saturated = status[_SS.saturated] > 0.5
+        drv_out = np.zeros(5)
+        ads_out = np.zeros(5)
+        sensor_nm = 0.0
+        status[_SS.rc] = 0.0
+        for j in range(n_outer):
+            status[_SS.outer] = j
+            # begin: reference (sampled at t0 + j every dt before the run) -> reasoning ->
+            # loads (none) -> cabin (none), at the outer rate
+            delta = q[wi]
+            x, y, psi, beta, r, speed = vs[0], vs[1], vs[2], vs[3], vs[4], vs[5]
+            row = outer_log[j]
+            row[yref_c], row[vref_c] = ref[j, 0], ref[j, 1]
+            if not _reason(drv, drv_pedal, drv_steer, ref[j, 2], ref[j, 1], ref[j, 3],
+                           x, y, psi, beta, speed, drv_out):  # fmt: skip
+                status[_SS.rc] = _RC_REASONING
+                return
+            pedal = drv_out[0]
+            if ads_own:
+                if not _reason(ads, ads_pedal, ads_steer, ref[j, 2], ref[j, 1], ref[j, 4],
+                               x, y, psi, beta, speed, ads_out):  # fmt: skip
+                    status[_SS.rc] = _RC_REASONING
+                    return
+            else:
+                for i in range(5):
+                    ads_out[i] = drv_out[i]
+            if not math.isfinite(delta):
+                status[_SS.rc] = _RC_VEHICLE_INPUT
+                return
+            fyf, fyr = tyre_forces(beta, r, speed, delta * inv_ratio, kf2, kr2, lf, lr)
+            a_y = (fyf + fyr + 0.0) / mass
+            row[x_c], row[y_c], row[psi_c], row[r_c], row[v_c] = x, y, psi, r, speed
+            row[ay_c], row[pedal_c] = a_y, pedal
+            # advance: ads -> arm, at the physics rate
+            k0 = j * every
+            delta_sum = 0.0
+            d0, d1, d2 = drv_out[2], drv_out[3], drv_out[4]
+            a0, a1, a2 = ads_out[2], ads_out[3], ads_out[4]
+            for k in range(k0, min(k0 + every, n)):
+                since = (k - k0) * dt
+                delta = steer0 = q[wi]
+                for i in range(na):
+                    joint_log[k, i] = q[i]
+                d_raw = d0 + since * (d1 + 0.5 * since * d2)
+                d_raw_dot = d1 + since * d2
+                t_k = k * dt
+                if kind == 0:
+                    t_ads, y_ads = 0.0, math.nan
+                else:
+                    y_ads = a0 + since * (a1 + 0.5 * since * a2)
+                    t9 = eq9_torque(gain, delta, y_ads)
+                    if kind == 2:
+                        t9 = yielding_authority(
+                            ystate, assist[_AS.onset], assist[_AS.full], assist[_AS.amin],
+                            assist[_AS.tau_yield], assist[_AS.tau_recover], t9, sensor_nm, t_k,
+                        ) * t9  # fmt: skip
+                    t_ads, saturated = saturate(t9, limit)
+                _dynamics(tree, q, v, omi, jac, yo, ycrb, m_up, nle, rb_work)
+                steps += 1
+                rc = core_step(
+                    m_up, nle, jac, omi, q, v, par, coef, w, d_raw, d_raw_dot, d2, t_ads,
+                    steps, f_cab, st, gst,
+                )  # fmt: skip
+                if rc != RC_OK:
+                    status[_SS.rc] = rc
+                    return
+                t_plant += dt
+                for i in range(_W_OUT):
+                    arm_log[k, i] = w[i]
+                sensor_nm = w[_W_SENSOR]
+                lrow = loop_log[k]
+                lrow[steer_c], lrow[draw_c], lrow[yads_c], lrow[tads_c] = delta, d_raw, y_ads, t_ads
+                lrow[pin_c] = steer0
+                delta_sum += 0.5 * (steer0 + q[wi])
+            status[_SS.steps], status[_SS.t_s] = steps, t_plant
+            status[_SS.saturated] = 1.0 if saturated else 0.0
+            # vehicle, over the outer step that just ran (none after the last logged step)
+            if k0 + every < n:
+                delta_mean = delta_sum / every
+                if not (math.isfinite(delta_mean) and math.isfinite(pedal)):
+                    status[_SS.rc] = _RC_VEHICLE_INPUT
+                    return
+                h = dt * every
+                if h * car[_CA.lam_per_v] > RK4_STABILITY_LIMIT * speed:
+                    status[_SS.rc] = _RC_VEHICLE_RK4
+                    return
+                pc = min(100.0, max(-100.0, pedal))
+                acc = car[_CA.max_drive] if pc >= 0.0 else car[_CA.max_brake]
+                f_pedal = mass * acc * pc / 100.0
+                pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7])
+                nx = rk4_step(
+                    (x, y, psi, beta, r, speed), h, delta_mean * inv_ratio, f_pedal, 0.0, 0.0, pt
+                )
+                vs[0], vs[1], vs[2], vs[3], vs[4], vs[5] = nx
+                if not math.isfinite(nx[0] + nx[1] + nx[2] + nx[3] + nx[4] + nx[5]) or not (
+                    nx[5] > MIN_SPEED_MPS
+                ):
+                    status[_SS.rc] = _RC_VEHICLE_STATE
+                    return
+
+    return _run
+
+
+_run = _make_run(source_digest())
+
+
+def _reasoning_vector(spec: StraightRoadSpec) -> np.ndarray:
+    """An agent's :data:`REASON` vector from its spec."""
+    p = spec.params
+    out = np.zeros(REASON.size)
+    out[REASON.thw], out[REASON.hd] = p.headway_time_s, p.headway_gain_pct_per_m
+    out[REASON.hv], out[REASON.tau_p] = p.velocity_gain_pct_per_mps, p.pedal_delay_s
+    out[REASON.h], out[REASON.tp] = spec.gain_rad_per_m, spec.gaze_time_s
+    out[REASON.tau_sw], out[REASON.hw] = p.steering_delay_s, spec.half_width_s
+    if spec.frozen_steering_rad is not None:
+        out[REASON.frozen], out[REASON.frozen_rad] = 1.0, spec.frozen_steering_rad
+    return out
+
+
+def _delay_lines(spec: StraightRoadSpec) -> tuple[np.ndarray, np.ndarray]:
+    """An agent's empty pedal and steering delay lines (as TaskReasoning's)."""
+    p = spec.params
+    return (
+        new_delay(spec.dt_s, p.pedal_delay_s),
+        new_delay(spec.dt_s, 2.0 * p.steering_delay_s),
+    )
+
+
+@dataclass
+class CompiledPlan:
+    """What :func:`run_compiled` needs of a run's blocks, gathered by :func:`compiled_plan`."""
+
+    driver: StraightRoadSpec
+    ads: StraightRoadSpec | None  # the ADS's own reasoning, None when shared or off
+    assist_kind: int  # 0 none, 1 eq. 9, 2 yielding
+    yielding: YieldingAds | None
+
+
+def compiled_plan(b: Blocks) -> CompiledPlan | str:
+    """The plan of the compiled run of ``b``, or why it runs in ``OuterLoop`` (a sentence)."""
+    arm = b.arm
+    if not isinstance(arm, CompiledArm):
+        return "the arm engine is not the compiled one (reference engine or hands off)"
+    if arm.cabin is not None or not isinstance(b.cabin, NoCabin):
+        return "cabin loads are on"
+    if arm.plant.eps or not isinstance(b.steering, PaperColumn):
+        return "the steering system is not the paper's column"
+    if type(b.reference) is not RunReference:
+        return "the reference is a road"
+    if not isinstance(b.loads, NoLoads):
+        return "loads act on the car"
+    veh = b.vehicle
+    if type(veh) is not Vehicle or not veh.compiled:
+        return "the vehicle is not the built-in linear model"
+    rs = b.reasoning
+    driver = rs.driver.straight_road_spec()
+    if driver is None:
+        return "the driver's steering law is not the paper's eq. 2 on the straight road"
+    ads_block = b.ads
+    own = rs.ads is not rs.driver
+    yielding: YieldingAds | None = None
+    if isinstance(ads_block, NoAssist):
+        kind, own = 0, False
+    elif isinstance(ads_block, PaperAssist):
+        kind = 1
+    elif isinstance(ads_block, PluginAssist) and type(ads_block.actuator.assist) is YieldingAds:
+        kind, yielding = 2, ads_block.actuator.assist
+    else:
+        return "the assist is a plug-in"
+    ads = rs.ads.straight_road_spec() if own else None
+    if own and ads is None:
+        return "the ADS's reasoning is not eq. 2 on the straight road"
+    if rs.ads_drives_pedal:
+        return "the ADS drives the pedal (hands off)"
+    return CompiledPlan(driver, ads, kind, yielding)
+
+
+def _reference_samples(b: Blocks, plan: CompiledPlan, n_outer: int) -> np.ndarray:
+    """Per outer step j: y_ref, V_ref (logged), x_ref, and the driver's and the ADS's eq. 2
+    targets T_p ahead, from the reference block's own functions at the loop's own times."""
+    tm = b.timing
+    dt, every, t0 = tm.dt_s, tm.every, tm.t0_s
+    ref = b.reference
+    d, a = plan.driver, plan.ads
+    out = np.zeros((n_outer, 5))
+    for j in range(n_outer):
+        t = t0 + j * every * dt  # exactly OuterLoop.begin's t_out
+        out[j, 0], out[j, 1] = ref.lateral(t), ref.speed(t)
+        out[j, 2] = d.x_of_t(t)
+        if d.frozen_steering_rad is None:
+            out[j, 3] = d.target_of_t(t + d.gaze_time_s)
+        if a is not None:
+            out[j, 4] = a.target_of_t(t + a.gaze_time_s)
+    return out
+
+
+def run_compiled(
+    b: Blocks,
+    plan: CompiledPlan,
+    outer_log: np.ndarray,
+    outer_idx: np.ndarray,
+    loop_log: np.ndarray,
+    loop_idx: np.ndarray,
+    arm_log: np.ndarray,
+    joint_log: np.ndarray,
+) -> bool:
+    """Run ``b`` compiled into the loop's logs (``OuterLoop``'s arrays and column indices);
+    leaves the plant, vehicle and assist in their final states. Returns False when the run
+    failed: the blocks are then back in their initial states (and the logs to be refilled),
+    for ``OuterLoop`` to reproduce the failure with its own message."""
+    warm_up()
+    tm = b.timing
+    arm = b.arm
+    assert isinstance(arm, CompiledArm) and isinstance(b.vehicle, Vehicle)
+    core, plant, veh = arm.core, arm.plant, b.vehicle
+    n_outer = (tm.n_steps - 1) // tm.every + 1
+    ref = _reference_samples(b, plan, n_outer)
+    drv = _reasoning_vector(plan.driver)
+    drv_pedal, drv_steer = _delay_lines(plan.driver)
+    if plan.ads is not None:
+        ads = _reasoning_vector(plan.ads)
+        ads_pedal, ads_steer = _delay_lines(plan.ads)
+    else:
+        ads, ads_pedal, ads_steer = drv, drv_pedal, drv_steer  # unused
+    assist = np.zeros(ASSIST.size)
+    assist[ASSIST.kind] = plan.assist_kind
+    actuator = b.ads.actuator
+    if actuator is not None:
+        assist[ASSIST.limit] = actuator.limit_nm
+        y = plan.yielding
+        if y is None:
+            assist[ASSIST.gain] = actuator.paper_gain
+        else:
+            assist[ASSIST.gain] = y.gain_nm_per_rad
+            assist[ASSIST.onset], assist[ASSIST.full] = y.onset_torque_nm, y.full_yield_torque_nm
+            assist[ASSIST.amin] = y.min_authority
+            assist[ASSIST.tau_yield] = y.yield_time_s
+            assist[ASSIST.tau_recover] = y.recover_time_s
+    ystate = plan.yielding.state if plan.yielding is not None else new_yield_state()
+    vp = veh.params
+    car = np.zeros(CAR.size)
+    car[CAR.span("p")] = veh.kernel_parameters
+    car[CAR.inv_ratio] = 1.0 / vp.steering_ratio
+    car[CAR.lam_per_v] = veh.rk4_bound_per_speed
+    car[CAR.max_drive], car[CAR.max_brake] = vp.max_drive_accel_mps2, vp.max_brake_accel_mps2
+    vs = veh.state
+    nv, nj = plant.nv, plant.model.njoints
+    tree = tree_vector(plant.model)
+    status = np.zeros(STATUS.size)
+    status[STATUS.steps], status[STATUS.t_s] = plant.step_count, plant.t_s
+    # What a failed run restores (the replay starts where this run started).
+    start = (plant.q.copy(), plant.v.copy(), plant.t_s, veh.state, veh.t_s, ystate.copy(),
+             core.work.copy())  # fmt: skip
+    _run(
+        tm.dt_s, tm.every, tm.n_steps, tm.t0_s, ref,
+        drv, drv_pedal, drv_steer, plan.ads is not None, ads, ads_pedal, ads_steer,
+        assist, vs, car,
+        tree, plant.q, plant.v, core.parameters, core.coefficients, core.work,
+        np.asfortranarray(np.zeros((nv, nv))), np.zeros(nv), np.asfortranarray(np.zeros((6, nv))),
+        np.zeros((nj, 12)), np.zeros((nj, YO_COLS)), np.zeros((nj, YO_COLS)),
+        np.zeros((nj, WORK_COLS)), plant.cabin_gen_force, plant.steer, plant.grip_state,
+        outer_log, outer_idx, loop_log, loop_idx, arm_log, joint_log, ystate, status,
+    )  # fmt: skip
+    if status[STATUS.rc] != 0.0:
+        q0, v0, pt0, vs0, vt0, y0, w0 = start
+        plant.set_state(q0, v0, t_s=pt0)
+        veh.set_state(vs0, t_s=vt0)
+        ystate[:] = y0
+        core.work[:] = w0
+        return False
+    plant.set_clock(float(status[STATUS.t_s]), int(status[STATUS.steps]))
+    t_v = veh.t_s
+    h = tm.dt_s * tm.every
+    for j in range(n_outer):
+        if (j + 1) * tm.every < tm.n_steps:  # the outer steps after which the car stepped
+            t_v += h  # as Vehicle.step advances its clock, step by step
+    veh.set_state(vs, t_s=t_v)
+    if actuator is not None:
+        actuator.saturated = bool(status[STATUS.saturated])
+    if plan.yielding is not None:
+        plan.yielding.authority = float(ystate[0])
+    return True
+
+
+def _dummy_run() -> None:
+    """Compile :func:`_run` on a tiny problem (the types every real call has)."""
+    # Only the types matter: a loop of zero steps compiles the same function.
+    nv, nj = 9, 10
+    f64 = np.zeros
+    _run(
+        0.005, 4, 0, 0.0, f64((1, 5)),
+        f64(REASON.size), new_delay(0.02, 0.4), new_delay(0.02, 0.2), False,
+        f64(REASON.size), new_delay(0.02, 0.4), new_delay(0.02, 0.2),
+        f64(ASSIST.size), f64(6), f64(CAR.size),
+        f64(10), f64(nv), f64(nv), f64(PAR.size), f64((200, 4, nv - 1)), f64(WORK.size),
+        np.asfortranarray(f64((nv, nv))), f64(nv), np.asfortranarray(f64((6, nv))),
+        f64((nj, 12)), f64((nj, YO_COLS)), f64((nj, YO_COLS)), f64((nj, WORK_COLS)),
+        f64(nv), f64(STEER.size), f64(GRIP_STATE.size),
+        f64((1, 9)), np.zeros(9, dtype=np.int64), f64((1, 5)), np.zeros(5, dtype=np.int64),
+        f64((1, OUTPUT.size)), f64((1, nv - 1)), new_yield_state(), f64(STATUS.size),
+    )  # fmt: skip
+
+
+_WARM = False
+
+
+def warm_up(verbose: bool = True) -> None:
+    """Compile (or load from numba's cache) the compiled run once per process; prints one line
+    to stderr when it has to compile."""
+    global _WARM
+    if _WARM:
+        return
+    t0 = time.perf_counter()
+    _dummy_run()
+    took = time.perf_counter() - t0
+    if verbose and took > 2.0:
+        print(f"compiled the closed loop (first use only, {took:.0f} s)", file=sys.stderr)
+    _WARM = True

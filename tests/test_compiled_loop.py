@@ -1,0 +1,183 @@
+"""The closed loop compiled end to end (humads_pin.sim.compiled_loop) against the block-by-block
+loop (sim/loop.py ``OuterLoop``) it replaces for the built-in blocks."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from humads_pin.analysis.metrics import compute_metrics
+from humads_pin.blocks.reasoning import DelayLine
+from humads_pin.core.errors import SimulationError
+from humads_pin.kernels import reasoning as rk
+from humads_pin.scenario.conditions import CONDITIONS
+from humads_pin.sim import compiled_loop, loop
+from humads_pin.sim.builder import build
+from humads_pin.sim.models import Models
+
+#: Both loops run the same kernels; they differ only in the rigid-body terms (numba's against
+#: Pinocchio's, equal to rounding: tests/test_rigid_body.py), so to rounding grown over a run.
+TOL = 1e-9
+
+
+@pytest.fixture(scope="module")
+def models(default_scenario):
+    return Models(default_scenario)
+
+
+def _python_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(loop, "compiled_plan", lambda b: "compiled loop off (test)")
+
+
+def _both(scenario, cond, mode, models, monkeypatch):
+    gains = scenario.modes[mode] if mode else None
+    fast = loop.simulate(scenario, CONDITIONS[cond], gains, models)
+    with monkeypatch.context() as m:
+        _python_loop(m)
+        slow = loop.simulate(scenario, CONDITIONS[cond], gains, models)
+    return fast, slow
+
+
+def _assert_same(fast, slow) -> None:
+    assert fast.signals.keys() == slow.signals.keys()
+    for name, a in fast.signals.items():
+        b = slow.signals[name]
+        scale = max(1.0, float(np.nanmax(np.abs(b)))) if np.isfinite(b).any() else 1.0
+        np.testing.assert_allclose(a, b, rtol=0, atol=TOL * scale, err_msg=name)
+        assert np.array_equal(np.isnan(a), np.isnan(b)), name
+
+
+@pytest.mark.parametrize("cond", ["mc", "no_conflict", "conflict1", "conflict2"])
+@pytest.mark.parametrize("mode", ["tense", "relaxed"])
+def test_every_signal_equals_the_block_by_block_loop(
+    default_scenario, models, cond, mode, monkeypatch
+):
+    fast, slow = _both(default_scenario, cond, mode, models, monkeypatch)
+    assert fast.blocks["loop"].endswith("compiled end to end (sim/compiled_loop.py)")
+    assert "OuterLoop" in slow.blocks["loop"]
+    _assert_same(fast, slow)
+    mf, ms = compute_metrics(fast), compute_metrics(slow)
+    assert mf.keys() == ms.keys()
+    for k, v in ms.items():
+        if isinstance(v, bool) or not math.isfinite(v):
+            assert mf[k] == v or (mf[k] != mf[k] and v != v), k
+        else:
+            assert mf[k] == pytest.approx(v, rel=TOL, abs=TOL), k
+
+
+def test_yielding_assist_and_a_delay_off_the_grid(default_scenario, models, monkeypatch):
+    """The yielding assist (its state advanced in the kernel) and a population's steering delay
+    that is no whole number of outer steps (the delay lines interpolate)."""
+    sc = dataclasses.replace(
+        default_scenario,
+        ads=dataclasses.replace(default_scenario.ads, controller="yielding"),
+        driver=dataclasses.replace(default_scenario.driver, steering_delay_s=0.137),
+    )
+    fast, slow = _both(sc, "conflict1", "tense", models, monkeypatch)
+    assert "compiled end to end" in fast.blocks["loop"]
+    _assert_same(fast, slow)
+    # The assist yielded in this conflict (else the test would not test the law).
+    assert np.abs(fast.signals["ads_torque"]).min() < 0.5 < np.abs(fast.signals["ads_torque"]).max()
+
+
+def test_the_final_states_are_left_as_the_block_loop_leaves_them(default_scenario, models):
+    gains = default_scenario.modes["tense"]
+    ends = []
+    for compiled in (True, False):
+        b = build(default_scenario, CONDITIONS["conflict1"], gains, models)
+        lp = loop.OuterLoop(b)
+        plan = compiled_loop.compiled_plan(b)
+        assert not isinstance(plan, str)
+        if compiled:
+            assert lp.run_compiled(plan)
+        else:
+            for j in range(lp.n_outer):
+                lp.begin(j)
+                lp.advance(j)
+        p = b.arm.plant
+        ends.append((p.q.copy(), p.v.copy(), p.t_s, p.step_count, b.vehicle.state, b.vehicle.t_s,
+                     b.ads.actuator.saturated))  # fmt: skip
+    (q1, v1, t1, n1, s1, vt1, sat1), (q2, v2, t2, n2, s2, vt2, sat2) = ends
+    np.testing.assert_allclose(q1, q2, atol=TOL)
+    np.testing.assert_allclose(v1, v2, atol=TOL)
+    np.testing.assert_allclose(s1, s2, atol=TOL, rtol=TOL)
+    assert (t1, n1, vt1, sat1) == (t2, n2, vt2, sat2)
+
+
+@pytest.mark.parametrize(
+    ("change", "reason"),
+    [
+        (lambda s: {"simulation": dataclasses.replace(s.simulation, engine="reference")},
+         "not the compiled one"),
+        (lambda s: {"steering": dataclasses.replace(s.steering, model="eps")}, "paper's column"),
+        (lambda s: {"cabin": dataclasses.replace(s.cabin, inertial_loads=True)}, "cabin loads"),
+        (lambda s: {"driver": dataclasses.replace(s.driver, steering="two_point")},
+         "steering law"),
+    ],
+)  # fmt: skip
+def test_the_plan_says_why_a_run_is_not_compiled(default_scenario, models, change, reason):
+    sc = dataclasses.replace(default_scenario, **change(default_scenario))
+    b = build(sc, CONDITIONS["conflict1"], sc.modes["tense"], models)
+    plan = compiled_loop.compiled_plan(b)
+    assert isinstance(plan, str) and reason in plan
+    b_off = build(sc, CONDITIONS["ads_only"], None, models)
+    assert isinstance(compiled_loop.compiled_plan(b_off), str)  # hands off
+
+
+def test_a_failing_run_is_replayed_by_the_block_loop_with_its_message(default_scenario, models):
+    """A run that diverges stops the compiled run; the block loop replays it from the start and
+    raises the plant's own message, exactly as without the compiled loop."""
+    gains = default_scenario.modes["tense"]
+    messages = []
+    for compiled in (True, False):
+        b = build(default_scenario, CONDITIONS["mc"], gains, models)
+        b.arm.plant.v[0] = 1e4  # beyond the divergence bound: the check at step 64 stops it
+        v0 = b.arm.plant.v.copy()
+        lp = loop.OuterLoop(b)
+        plan = compiled_loop.compiled_plan(b)
+        assert not isinstance(plan, str)
+        if compiled:
+            assert not lp.run_compiled(plan)
+            np.testing.assert_array_equal(b.arm.plant.v, v0)  # back at the start
+            assert b.arm.plant.t_s == 0.0 and b.arm.plant.step_count == 0
+        with pytest.raises(SimulationError) as err:
+            for j in range(lp.n_outer):
+                lp.begin(j)
+                lp.advance(j)
+        messages.append(str(err.value))
+    assert messages[0] == messages[1] and "diverged" in messages[0]
+
+
+def test_the_delay_line_kernel_equals_delay_line_sample_for_sample():
+    rng = np.random.default_rng(7)
+    for dt, hist in [(0.02, 0.4), (0.02, 0.274), (0.013, 0.1), (0.02, 0.0)]:
+        ref = DelayLine(dt, hist)
+        ker = rk.new_delay(dt, hist)
+        for _ in range(60):
+            x = float(rng.standard_normal())
+            ref.push(x)
+            rk.delay_push(ker, x)
+            for d in [0.0, hist, *rng.uniform(0.0, hist, 5)]:
+                assert rk.delay_at(ker, d) == ref.delayed(d)
+            if hist > 0.0:
+                hw = hist / 3.0
+                assert rk.delay_derivatives(ker, hist / 2.0, hw) == ref.delayed_derivatives(
+                    hist / 2.0, hw
+                )
+
+
+def test_eq1_and_eq2_kernels_are_the_blocks_arithmetic():
+    """Eq. 1 vanishes on the reference, eq. 2 on the predicted path (closed forms)."""
+    assert rk.pedal_command(20.0, 20.0, 0.5, 100.0, 100.0, 20.0, 20.0) == 0.0
+    # 1 m behind at the right speed: H_D per metre
+    assert rk.pedal_command(20.0, 20.0, 0.5, 101.0, 100.0, 20.0, 20.0) == 20.0
+    # 1 m/s slow: (H_D T_hw + H_V) per m/s
+    assert rk.pedal_command(20.0, 20.0, 0.5, 100.0, 100.0, 20.0, 19.0) == 30.0
+    y_star = rk.predicted_offset(1.0, 0.5, 20.0, 0.01, 0.02)
+    assert y_star == pytest.approx(1.0 + 0.5 * 20.0 * 0.03)
+    assert rk.gaze_steering(1.5, y_star, y_star) == 0.0
+    with pytest.raises(ZeroDivisionError):  # rk.new_delay validates nothing: the blocks do
+        rk.new_delay(0.0, 0.1)
