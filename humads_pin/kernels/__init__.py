@@ -14,8 +14,11 @@ Modules: :mod:`.column` (eq. 7), :mod:`.grip` (grip kinematics, spring-damper fo
 torque on the wheel, column sensor), :mod:`.integrator` (the semi-implicit grip step),
 :mod:`.planner` (reach saturation, posture spline), :mod:`.controller` (eqs. 3 and 5),
 :mod:`.bicycle` (vehicle rates, RK4), :mod:`.tyre` (Magic Formula, brush, load transfer,
-relaxation), :mod:`.single_track` (the nonlinear vehicle's rates, RK4) and :mod:`.layout` (named
-offsets of flat vectors).
+relaxation), :mod:`.single_track` (the nonlinear vehicle's rates, RK4), :mod:`.steering` (the
+EPS), :mod:`.ik` (the posture table's IK), :mod:`.rigid_body` (kinematics, CRBA, RNEA, cabin
+force), :mod:`.reasoning` (eqs. 1-2, delay lines), :mod:`.ads` (eq. 9, the yielding law, the
+actuator's limit) and :mod:`.layout` (named offsets of flat vectors). The closed loop compiled
+end to end (:mod:`humads_pin.sim.compiled_loop`) assembles them into one run.
 """
 
 from __future__ import annotations
@@ -23,16 +26,10 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-#: The kernel modules whose source a fused caller depends on (see :func:`source_digest`).
-KERNEL_MODULES = (
-    "bicycle",
-    "column",
-    "controller",
-    "grip",
-    "integrator",
-    "planner",
-    "single_track",
-    "tyre",
+#: The kernel modules whose source a fused caller depends on (see :func:`source_digest`): all
+#: of this package's modules, so a new kernel file cannot be forgotten.
+KERNEL_MODULES = tuple(
+    sorted(p.stem for p in Path(__file__).resolve().parent.glob("*.py") if p.stem != "__init__")
 )
 
 
