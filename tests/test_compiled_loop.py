@@ -50,6 +50,16 @@ def _assert_same(fast, slow) -> None:
         assert np.array_equal(np.isnan(a), np.isnan(b)), name
 
 
+def _assert_same_metrics(fast, slow) -> None:
+    mf, ms = compute_metrics(fast), compute_metrics(slow)
+    assert mf.keys() == ms.keys()
+    for k, v in ms.items():
+        if isinstance(v, bool) or not math.isfinite(v):
+            assert mf[k] == v or (mf[k] != mf[k] and v != v), k
+        else:
+            assert mf[k] == pytest.approx(v, rel=TOL, abs=TOL), k
+
+
 @pytest.mark.parametrize("cond", ["mc", "no_conflict", "conflict1", "conflict2"])
 @pytest.mark.parametrize("mode", ["tense", "relaxed"])
 def test_every_signal_equals_the_block_by_block_loop(
@@ -59,13 +69,34 @@ def test_every_signal_equals_the_block_by_block_loop(
     assert fast.blocks["loop"].endswith("compiled end to end (sim/compiled_loop.py)")
     assert "OuterLoop" in slow.blocks["loop"]
     _assert_same(fast, slow)
-    mf, ms = compute_metrics(fast), compute_metrics(slow)
-    assert mf.keys() == ms.keys()
-    for k, v in ms.items():
-        if isinstance(v, bool) or not math.isfinite(v):
-            assert mf[k] == v or (mf[k] != mf[k] and v != v), k
-        else:
-            assert mf[k] == pytest.approx(v, rel=TOL, abs=TOL), k
+    _assert_same_metrics(fast, slow)
+
+
+@pytest.fixture(scope="module")
+def eps_scenario(default_scenario):
+    """The overtaking study with the EPS (scenarios/overtake_eps.toml)."""
+    return dataclasses.replace(
+        default_scenario, steering=dataclasses.replace(default_scenario.steering, model="eps")
+    )
+
+
+@pytest.fixture(scope="module")
+def eps_models(eps_scenario):
+    return Models(eps_scenario)
+
+
+@pytest.mark.parametrize("cond", ["mc", "no_conflict", "conflict1", "conflict2"])
+@pytest.mark.parametrize("mode", ["tense", "relaxed"])
+def test_the_eps_equals_the_block_by_block_loop(eps_scenario, eps_models, cond, mode, monkeypatch):
+    """The EPS: the aligning load held each outer step, the car steered by the pinion angle."""
+    fast, slow = _both(eps_scenario, cond, mode, eps_models, monkeypatch)
+    assert "compiled end to end" in fast.blocks["loop"]
+    _assert_same(fast, slow)
+    _assert_same_metrics(fast, slow)
+    # The pinion is not the wheel and the tyres load it (else the test would not test the EPS).
+    sig = fast.signals
+    assert np.abs(sig["pinion_angle"] - sig["steering_angle"]).max() > 1e-3
+    assert np.abs(sig["aligning_torque"]).max() > 0.1
 
 
 def test_yielding_assist_and_a_delay_off_the_grid(default_scenario, models, monkeypatch):
@@ -112,7 +143,6 @@ def test_the_final_states_are_left_as_the_block_loop_leaves_them(default_scenari
     [
         (lambda s: {"simulation": dataclasses.replace(s.simulation, engine="reference")},
          "not the compiled one"),
-        (lambda s: {"steering": dataclasses.replace(s.steering, model="eps")}, "paper's column"),
         (lambda s: {"cabin": dataclasses.replace(s.cabin, inertial_loads=True)}, "cabin loads"),
         (lambda s: {"driver": dataclasses.replace(s.driver, steering="two_point")},
          "steering law"),

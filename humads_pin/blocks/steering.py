@@ -22,7 +22,6 @@ integrate the lower column with the hand wheel in their step (both call kernels/
 from __future__ import annotations
 
 import difflib
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
@@ -31,7 +30,14 @@ import numpy as np
 
 from humads_pin.core.config import quote
 from humads_pin.core.errors import InputError, Range, check_positive, check_ranges
-from humads_pin.kernels.steering import EPS
+from humads_pin.kernels.steering import ALIGNING_STEP_RAD, EPS
+from humads_pin.kernels.steering import aligning_load as _aligning_kernel
+from humads_pin.kernels.steering import brush_trail_factor as _brush_kernel
+
+# The kernels' Python source: called once per outer step, where numba's dispatch would cost
+# more than the arithmetic; the same numbers as the compiled loop's (sim/compiled_loop.py).
+_aligning_load = _aligning_kernel.py_func
+_brush_trail_factor = _brush_kernel.py_func
 
 __all__ = [
     "STEERING_MODELS",
@@ -180,18 +186,14 @@ class SteeringParams:
 
 
 def brush_trail_factor(slip_angle_rad: float, sliding_slip_angle_rad: float) -> float:
-    """Pneumatic trail over its zero-slip value in the brush model, (1 - s)^3 / (1 - s + s^2/3)
-    with s = |tan alpha| / tan alpha_sl, 0 at and beyond full sliding [1] (BACKGROUND:
-    Pacejka, Tire and Vehicle Dynamics, ch. 3, the brush model with a parabolic pressure).
+    """Pneumatic trail over its zero-slip value in the brush model [1] (kernels/steering.py
+    ``brush_trail_factor``, its Python source).
 
     Args:
         slip_angle_rad: the tyre's slip angle [rad].
         sliding_slip_angle_rad: alpha_sl [rad].
     """
-    s = abs(math.tan(slip_angle_rad)) / math.tan(sliding_slip_angle_rad)
-    if s >= 1.0:
-        return 0.0
-    return (1.0 - s) ** 3 / (1.0 - s + s * s / 3.0)
+    return float(_brush_trail_factor(slip_angle_rad, sliding_slip_angle_rad))
 
 
 class SteeringVehicle(Protocol):
@@ -241,8 +243,7 @@ class PaperColumn:
 
 
 #: Step of the finite difference giving the front force's slope in the pinion angle [rad].
-#: Exact for the linear tyre; 1 mrad of hand wheel is 0.06 mrad of road wheel.
-_SLOPE_STEP_RAD = 1.0e-3
+_SLOPE_STEP_RAD = ALIGNING_STEP_RAD
 
 
 class EpsSteering:
@@ -272,15 +273,14 @@ class EpsSteering:
     def load(self, vehicle: SteeringVehicle, pinion_rad: float) -> AligningLoad:
         """The aligning torque at the pinion at ``pinion_rad`` [rad], its slope, the angle and
         the car's speed (:data:`AligningLoad`)."""
-        fy0 = vehicle.front_lateral_force_n(pinion_rad)
-        fy1 = vehicle.front_lateral_force_n(pinion_rad + _SLOPE_STEP_RAD)
-        k = -self.trail_m(vehicle.front_slip_angle_rad(pinion_rad)) * self._inv_ratio
-        return (
-            k * fy0,
-            k * (fy1 - fy0) / _SLOPE_STEP_RAD,
-            float(pinion_rad),
-            float(vehicle.speed_mps),
-        )
+        p = self.params
+        t0, slope = _aligning_load(
+            vehicle.front_lateral_force_n(pinion_rad),
+            vehicle.front_lateral_force_n(pinion_rad + _SLOPE_STEP_RAD),
+            vehicle.front_slip_angle_rad(pinion_rad), self._inv_ratio, p.mechanical_trail_m,
+            p.pneumatic_trail_m, p.sliding_slip_angle_rad,
+        )  # fmt: skip
+        return (t0, slope, float(pinion_rad), float(vehicle.speed_mps))
 
 
 #: ``[steering] model`` -> the block's factory ``(params, steering_ratio) -> SteeringBlock``.

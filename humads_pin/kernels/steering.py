@@ -238,3 +238,57 @@ def eps_energy(params: np.ndarray, offset: int, st: np.ndarray, delta: float) ->
         0.5 * params[offset + _E.stiffness_nm_per_rad] * tw * tw
         + 0.5 * params[offset + _E.lower_inertia_kgm2] * om * om
     )
+
+
+#: Step of the finite difference giving the front force's slope in the pinion angle [rad].
+#: Exact for the linear tyre; 1 mrad of hand wheel is 0.06 mrad of road wheel.
+ALIGNING_STEP_RAD = 1.0e-3
+
+
+@njit(cache=True, inline="always")
+def brush_trail_factor(slip_angle_rad: float, sliding_slip_angle_rad: float) -> float:
+    """Pneumatic trail over its zero-slip value in the brush model, (1 - s)^3 / (1 - s + s^2/3)
+    with s = |tan alpha| / tan alpha_sl, 0 at and beyond full sliding [1] (BACKGROUND:
+    Pacejka, Tire and Vehicle Dynamics, ch. 3, the brush model with a parabolic pressure).
+
+    Args:
+        slip_angle_rad: the tyre's slip angle [rad].
+        sliding_slip_angle_rad: alpha_sl [rad].
+    """
+    s = abs(math.tan(slip_angle_rad)) / math.tan(sliding_slip_angle_rad)
+    if s >= 1.0:
+        return 0.0
+    return (1.0 - s) * (1.0 - s) * (1.0 - s) / (1.0 - s + s * s / 3.0)
+
+
+@njit(cache=True, inline="always")
+def aligning_load(
+    fy0: float,
+    fy1: float,
+    slip_angle_rad: float,
+    inv_ratio: float,
+    mechanical_trail_m: float,
+    pneumatic_trail_m: float,
+    sliding_slip_angle_rad: float,
+) -> tuple[float, float]:
+    """The tyres' self-aligning torque at the pinion and its slope in the pinion angle, the
+    steering block's held load (blocks/steering.py ``EpsSteering``):
+    T_sa = -(t_m + t_p f(alpha_f)) F_yf / n, the slope by a forward difference.
+
+    Args:
+        fy0: both front tyres' lateral force at the pinion angle theta_0 [N].
+        fy1: that force at theta_0 + :data:`ALIGNING_STEP_RAD` [N].
+        slip_angle_rad: the front slip angle at theta_0 [rad].
+        inv_ratio: 1 / n, the steering ratio's inverse [1].
+        mechanical_trail_m: t_m [m].
+        pneumatic_trail_m: t_p at zero slip [m].
+        sliding_slip_angle_rad: alpha_sl of :func:`brush_trail_factor` [rad].
+
+    Returns:
+        (T_sa at theta_0 [N m], dT_sa/dtheta [N m/rad]).
+    """
+    trail = mechanical_trail_m + pneumatic_trail_m * brush_trail_factor(
+        slip_angle_rad, sliding_slip_angle_rad
+    )
+    k = -trail * inv_ratio
+    return k * fy0, k * (fy1 - fy0) / ALIGNING_STEP_RAD

@@ -10,7 +10,11 @@ every block of the run is one it knows (:func:`compiled_plan` says which and why
   before the run, by the reference block itself (``RunReference``'s grid samples);
 - reasoning: eqs. 1-2 (kernels/reasoning.py) for the driver (the paper's law, or frozen) and
   the ADS, each with its pedal and steering delay lines;
-- loads: none; cabin: none; steering: the paper's column;
+- loads: none; cabin: none;
+- steering: the paper's column, or the EPS: its aligning load (kernels/steering.py
+  ``aligning_load``, as blocks/steering.py ``EpsSteering.load``) held in the plant's ``steer``
+  vector each outer step, the car steered by the pinion angle (the core step integrates the
+  lower column);
 - ADS: none, the paper's eq. 9 or the yielding assist (kernels/ads.py), behind the actuator's
   limit;
 - arm: the compiled engine's fused step (blocks/compiled.py ``core_step``) on the rigid-body
@@ -18,7 +22,7 @@ every block of the run is one it knows (:func:`compiled_plan` says which and why
   called from Python);
 - vehicle: the linear bicycle model's RK4 (kernels/bicycle.py).
 
-Anything else (a road, a gust, cabin loads, the EPS, a plug-in law or assist, the single-track
+Anything else (a road, a gust, cabin loads, a plug-in law or assist, the single-track
 car, the reference engine, a step-wise session, hands off) runs in ``OuterLoop``: Python is then
 called for those blocks only where they are. The logs have the same layout either way (the
 loop allocates them), and ``tests/test_compiled_loop.py`` checks every signal of every
@@ -51,7 +55,7 @@ from humads_pin.blocks.crosswind import NoLoads
 from humads_pin.blocks.reasoning import StraightRoadSpec
 from humads_pin.blocks.reference import RunReference
 from humads_pin.blocks.rigid_tree import tree_vector
-from humads_pin.blocks.steering import PaperColumn
+from humads_pin.blocks.steering import EpsSteering, PaperColumn
 from humads_pin.blocks.vehicle import MIN_SPEED_MPS, RK4_STABILITY_LIMIT, Vehicle
 from humads_pin.kernels import source_digest
 from humads_pin.kernels.ads import eq9_torque, new_yield_state, saturate, yielding_authority
@@ -68,7 +72,7 @@ from humads_pin.kernels.reasoning import (
     predicted_offset,
 )
 from humads_pin.kernels.rigid_body import WORK_COLS, YO_COLS, dynamics
-from humads_pin.kernels.steering import STEER
+from humads_pin.kernels.steering import ALIGNING_STEP_RAD, STEER, aligning_load
 from humads_pin.sim.builder import Blocks, NoCabin
 
 __all__ = ["CompiledPlan", "compiled_plan", "run_compiled"]
@@ -117,6 +121,12 @@ CAR = Layout(
         ("max_brake", 1),
     )
 )
+#: The steering system (kind 0 the paper's column, 1 the EPS) and the EPS's trail: mechanical
+#: and zero-slip pneumatic [m], the sliding slip angle [rad] (blocks/steering.py
+#: ``SteeringParams``).
+STEERING = Layout(
+    (("kind", 1), ("mechanical_trail", 1), ("pneumatic_trail", 1), ("sliding_slip", 1))
+)
 #: What the run leaves: its return code (0, else why it stopped), the outer step it reached,
 #: the physics steps taken and the plant's clock [s] (both from their values at the start),
 #: and the actuator's saturated flag of the last step (1.0).
@@ -125,6 +135,8 @@ _RE = REASON.offsets
 _AS = ASSIST.offsets
 _CA = CAR.offsets
 _SS = STATUS.offsets
+_SG = STEERING.offsets
+_ST = STEER.offsets
 _W_OUT = OUTPUT.size
 _W_SENSOR = OUTPUT.offsets.sensor_torque
 
@@ -171,6 +183,13 @@ def _reason(
     return True
 
 
+@njit(cache=True, inline="always")
+def _road_angle(eps: bool, q: np.ndarray, st: np.ndarray) -> float:
+    """The angle that steers the car [rad, hand-wheel units]: the wheel's with the paper's
+    column, the pinion's with the EPS (blocks/plant.py ``ArmWheelPlant.road_angle``)."""
+    return st[_ST.theta] if eps else q[q.shape[0] - 1]
+
+
 @njit(cache=True)
 def _dynamics(
     tree: np.ndarray,
@@ -208,6 +227,7 @@ def _make_run(kernels_digest: str) -> Any:
         ads_pedal: np.ndarray,
         ads_steer: np.ndarray,
         assist: np.ndarray,
+        steering: np.ndarray,
         vs: np.ndarray,
         car: np.ndarray,
         tree: np.ndarray,
@@ -248,6 +268,9 @@ def _make_run(kernels_digest: str) -> Any:
             loop_idx[0], loop_idx[1], loop_idx[2], loop_idx[3], loop_idx[4]
         )  # fmt: skip
         kind = int(assist[_AS.kind])
+        eps = steering[_SG.kind] > 0.5
+        t_m, t_p = steering[_SG.mechanical_trail], steering[_SG.pneumatic_trail]
+        alpha_sl = steering[_SG.sliding_slip]
         gain, limit = assist[_AS.gain], assist[_AS.limit]
         p = car[_CA.p : _CA.p + 8]
         kf2, kr2, lf, lr, mass = p[0], p[1], p[2], p[3], p[4]
@@ -262,8 +285,8 @@ def _make_run(kernels_digest: str) -> Any:
         for j in range(n_outer):
             status[_SS.outer] = j
             # begin: reference (sampled at t0 + j every dt before the run) -> reasoning ->
-            # loads (none) -> cabin (none), at the outer rate
-            delta = q[wi]
+            # loads (none) -> cabin (none) -> steering, at the outer rate
+            delta = _road_angle(eps, q, st)
             x, y, psi, beta, r, speed = vs[0], vs[1], vs[2], vs[3], vs[4], vs[5]
             row = outer_log[j]
             row[yref_c], row[vref_c] = ref[j, 0], ref[j, 1]
@@ -285,6 +308,15 @@ def _make_run(kernels_digest: str) -> Any:
                 return
             fyf, fyr = tyre_forces(beta, r, speed, delta * inv_ratio, kf2, kr2, lf, lr)
             a_y = (fyf + fyr + 0.0) / mass
+            if eps:  # the aligning load, held over the outer step (hold_aligning_load)
+                fy1, _ = tyre_forces(
+                    beta, r, speed, (delta + ALIGNING_STEP_RAD) * inv_ratio, kf2, kr2, lf, lr
+                )
+                alpha_f = delta * inv_ratio - beta - lf * r / speed
+                st[_ST.aligning0], st[_ST.aligning_slope] = aligning_load(
+                    fyf, fy1, alpha_f, inv_ratio, t_m, t_p, alpha_sl
+                )
+                st[_ST.theta0], st[_ST.speed] = delta, speed
             row[x_c], row[y_c], row[psi_c], row[r_c], row[v_c] = x, y, psi, r, speed
             row[ay_c], row[pedal_c] = a_y, pedal
             # advance: ads -> arm, at the physics rate
@@ -294,7 +326,7 @@ def _make_run(kernels_digest: str) -> Any:
             a0, a1, a2 = ads_out[2], ads_out[3], ads_out[4]
             for k in range(k0, min(k0 + every, n)):
                 since = (k - k0) * dt
-                delta = steer0 = q[wi]
+                delta, steer0 = q[wi], _road_angle(eps, q, st)
                 for i in range(na):
                     joint_log[k, i] = q[i]
                 d_raw = d0 + since * (d1 + 0.5 * since * d2)
@@ -327,7 +359,7 @@ def _make_run(kernels_digest: str) -> Any:
                 lrow = loop_log[k]
                 lrow[steer_c], lrow[draw_c], lrow[yads_c], lrow[tads_c] = delta, d_raw, y_ads, t_ads
                 lrow[pin_c] = steer0
-                delta_sum += 0.5 * (steer0 + q[wi])
+                delta_sum += 0.5 * (steer0 + _road_angle(eps, q, st))
             status[_SS.steps], status[_SS.t_s] = steps, t_plant
             status[_SS.saturated] = 1.0 if saturated else 0.0
             # vehicle, over the outer step that just ran (none after the last logged step)
@@ -399,8 +431,9 @@ def compiled_plan(b: Blocks) -> CompiledPlan | str:
         return "the arm engine is not the compiled one (reference engine or hands off)"
     if arm.cabin is not None or not isinstance(b.cabin, NoCabin):
         return "cabin loads are on"
-    if arm.plant.eps or not isinstance(b.steering, PaperColumn):
-        return "the steering system is not the paper's column"
+    steering = type(b.steering)
+    if steering not in (PaperColumn, EpsSteering) or arm.plant.eps != (steering is EpsSteering):
+        return "the steering system is not the paper's column or the built-in EPS"
     if type(b.reference) is not RunReference:
         return "the reference is a road"
     if not isinstance(b.loads, NoLoads):
@@ -492,6 +525,13 @@ def run_compiled(
             assist[ASSIST.amin] = y.min_authority
             assist[ASSIST.tau_yield] = y.yield_time_s
             assist[ASSIST.tau_recover] = y.recover_time_s
+    steering = np.zeros(STEERING.size)
+    if plant.eps:
+        sp = b.steering.params
+        steering[STEERING.kind] = 1.0
+        steering[STEERING.mechanical_trail] = sp.mechanical_trail_m
+        steering[STEERING.pneumatic_trail] = sp.pneumatic_trail_m
+        steering[STEERING.sliding_slip] = sp.sliding_slip_angle_rad
     ystate = plan.yielding.state if plan.yielding is not None else new_yield_state()
     vp = veh.params
     car = np.zeros(CAR.size)
@@ -506,11 +546,11 @@ def run_compiled(
     status[STATUS.steps], status[STATUS.t_s] = plant.step_count, plant.t_s
     # What a failed run restores (the replay starts where this run started).
     start = (plant.q.copy(), plant.v.copy(), plant.t_s, veh.state, veh.t_s, ystate.copy(),
-             core.work.copy())  # fmt: skip
+             core.work.copy(), plant.steer.copy())  # fmt: skip
     _run(
         tm.dt_s, tm.every, tm.n_steps, tm.t0_s, ref,
         drv, drv_pedal, drv_steer, plan.ads is not None, ads, ads_pedal, ads_steer,
-        assist, vs, car,
+        assist, steering, vs, car,
         tree, plant.q, plant.v, core.parameters, core.coefficients, core.work,
         np.asfortranarray(np.zeros((nv, nv))), np.zeros(nv), np.asfortranarray(np.zeros((6, nv))),
         np.zeros((nj, 12)), np.zeros((nj, YO_COLS)), np.zeros((nj, YO_COLS)),
@@ -518,8 +558,9 @@ def run_compiled(
         outer_log, outer_idx, loop_log, loop_idx, arm_log, joint_log, ystate, status,
     )  # fmt: skip
     if status[STATUS.rc] != 0.0:
-        q0, v0, pt0, vs0, vt0, y0, w0 = start
+        q0, v0, pt0, vs0, vt0, y0, w0, st0 = start
         plant.set_state(q0, v0, t_s=pt0)
+        plant.steer[:] = st0
         veh.set_state(vs0, t_s=vt0)
         ystate[:] = y0
         core.work[:] = w0
@@ -547,7 +588,7 @@ def _dummy_run() -> None:
         0.005, 4, 0, 0.0, f64((1, 5)),
         f64(REASON.size), new_delay(0.02, 0.4), new_delay(0.02, 0.2), False,
         f64(REASON.size), new_delay(0.02, 0.4), new_delay(0.02, 0.2),
-        f64(ASSIST.size), f64(6), f64(CAR.size),
+        f64(ASSIST.size), f64(STEERING.size), f64(6), f64(CAR.size),
         f64(10), f64(nv), f64(nv), f64(PAR.size), f64((200, 4, nv - 1)), f64(WORK.size),
         np.asfortranarray(f64((nv, nv))), f64(nv), np.asfortranarray(f64((6, nv))),
         f64((nj, 12)), f64((nj, YO_COLS)), f64((nj, YO_COLS)), f64((nj, WORK_COLS)),
