@@ -320,3 +320,28 @@ def test_a_swallowed_stop_ends_a_wait_on_dask_futures(tmp_path, scheduler):
         timer.cancel()
         timer.join()
     assert not released_by_timer.is_set()
+
+
+def test_children_inherit_the_heap_frozen_and_the_parent_gets_it_back():
+    """A forked child's collector leaves the inherited objects alone (gc.freeze: no walk of
+    the whole heap, no copy-on-write of every page it touches); this process's objects are
+    collected as before once the child is started, and cyclic garbage a child makes is still
+    collected in the child."""
+    import gc
+
+    assert gc.get_freeze_count() == 0
+    got: dict[int, tuple[int, int]] = {}
+
+    def child(k: int) -> tuple[int, int]:
+        class Cycle:
+            pass
+
+        a = Cycle()
+        a.me = a  # a cycle made in the child: not frozen, collected
+        del a
+        return gc.get_freeze_count(), gc.collect()
+
+    forked.fork_each([1, 2], child, 2, lambda k, v, err: got.__setitem__(k, v))
+    assert set(got) == {1, 2}
+    assert all(frozen > 1000 and collected >= 1 for frozen, collected in got.values())
+    assert gc.get_freeze_count() == 0

@@ -132,3 +132,52 @@ def test_a_part_changed_after_it_was_written_is_not_trusted_from_memory(tmp_path
     assert run.run_id in st.read_records(out, [run])
     Path(path).unlink()
     assert st.read_records(out, [run]) == {}
+
+
+def _contents(path: Path) -> dict[str, dict]:
+    """Every object of an HDF5 file: its kind, attributes (as bytes) and dimension scales."""
+    out: dict[str, dict] = {}
+    with h5py.File(path, "r") as f:
+
+        def visit(name, obj):
+            attrs = {
+                k: st._attr_bytes(v) for k, v in obj.attrs.items() if k not in st._SCALE_BOOKKEEPING
+            }
+            dims = (
+                [[s.name for s in d.values()] for d in obj.dims]
+                if isinstance(obj, h5py.Dataset)
+                else []
+            )
+            data = (
+                obj[()].tobytes()
+                if isinstance(obj, h5py.Dataset) and obj.dtype.kind != "O"
+                else b""
+            )
+            out[name] = {"kind": type(obj).__name__, "attrs": attrs, "dims": dims, "data": data}
+
+        f.visititems(visit)
+        out["/"] = {k: st._attr_bytes(v) for k, v in f.attrs.items() if k != "created_utc"}
+    return out
+
+
+def test_combined_file_from_remembered_parts_equals_the_general_copy(tmp_path):
+    import dataclasses
+
+    from humads_pin.scenario.sweep_spec import SweepSpec
+
+    out = tmp_path / "out"
+    (out / st.PARTS_DIR).mkdir(parents=True)
+    runs = [_run(name, load_scenario(None)) for name in _results()]
+    for run, res in zip(runs, _results().values(), strict=True):
+        st.write_part(out, run, res)
+    spec = SweepSpec(tmp_path / "s.toml", "s", None, ("no_conflict",), ("tense",), (), None, "")
+    records = st.read_records(out, runs)
+    fast = _contents(st.rebuild_combined(out, spec, runs, {"seed": 1}, records))
+    # Records that are not the remembered ones: every part opened and copied the general way.
+    slow = {k: dataclasses.replace(v) for k, v in records.items()}
+    general = _contents(st.rebuild_combined(out, spec, runs, {"seed": 1}, slow))
+    assert fast.keys() == general.keys()
+    assert fast == general
+    with h5py.File(out / st.COMBINED, "r") as f:
+        assert f.attrs["n_ok"] == 2 and f.attrs["n_failed"] == 1 and f.attrs["complete"]
+        assert "computed_created_utc" in f[f"runs/{runs[0].run_id}"].attrs

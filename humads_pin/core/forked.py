@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import faulthandler
+import gc
 import os
 import pickle
 import selectors
@@ -109,6 +110,25 @@ def die_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, name="humads-parent-watchdog", daemon=True).start()
 
 
+@contextlib.contextmanager
+def heap_frozen() -> Iterator[None]:
+    """Fork within the block with every object alive moved out of the garbage collector's
+    reach (``gc.freeze``), then back for this process when it ends; a child keeps them frozen.
+    A child's full collections would otherwise walk the whole inherited heap (Pinocchio,
+    numba, SciPy and a population's planned runs: millions of objects), time spent for nothing
+    and every page they touch copied (copy-on-write); the objects made after the fork are
+    collected as usual. Nothing is done where something else froze objects already."""
+    mine = gc.get_freeze_count() == 0
+    if mine:
+        gc.freeze()
+    pid = os.getpid()
+    try:
+        yield
+    finally:
+        if mine and os.getpid() == pid:  # the parent; a child keeps the heap frozen
+            gc.unfreeze()
+
+
 def can_fork() -> bool:
     """Whether forking is safe here: Linux, and no other Python thread alive (a fork copies
     only the calling thread, so a lock another thread holds would stay locked in the child)."""
@@ -198,7 +218,7 @@ def fork_each(
             while pending and len(running) < max(1, processes) and more():
                 task = pending.pop(0)
                 flush_std()  # or the child would print the parent's buffered output again
-                with stop_signals_held():  # until the child is recorded (see _as_child)
+                with stop_signals_held(), heap_frozen():  # until the child is recorded
                     r, w = os.pipe()
                     pid = os.fork()
                     if pid == 0:
@@ -319,7 +339,7 @@ def run_split(
     try:
         for _ in range(n - 1):
             flush_std()  # or the child would print the parent's buffered output again
-            with stop_signals_held():  # until the child is recorded (see _as_child)
+            with stop_signals_held(), heap_frozen():  # until the child is recorded
                 pid = os.fork()
                 if pid == 0:  # the child: its share, then out without the parent's cleanup
                     code = 1

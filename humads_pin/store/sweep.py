@@ -183,10 +183,11 @@ def part_path(out: Path, run_id: str) -> Path:
 
 
 #: Records of the part files this process wrote or verified: absolute path -> (sha256 of the
-#: file's bytes, its record). A part whose bytes still hash to the same is that record without
-#: opening it (a sweep reads its records three times: to skip what is done, to combine, for a
-#: population's tables); any other part is read and verified whole (:func:`read_records`).
-_KNOWN: dict[str, tuple[str, RunRecord]] = {}
+#: file's bytes, its record, its root provenance of :data:`_PART_PROVENANCE`). A part whose
+#: bytes still hash to the same is that record without opening it (a sweep reads its records
+#: three times: to skip what is done, to combine, for a population's tables); any other part
+#: is read and verified whole (:func:`read_records`).
+_KNOWN: dict[str, tuple[str, RunRecord, tuple[tuple[str, str], ...]]] = {}
 
 
 def forget_records() -> None:
@@ -274,7 +275,8 @@ def write_part(out: Path, run: RunSpec, result: Mapping[str, Any]) -> Path:
         write_group(f, tree)
         # The checksum of what reads back: from the values, else from the file itself.
         f.attrs[ATTRS_CHECKSUM] = tree_attrs_sha256(root, tree) or attrs_sha256(f)
-    _KNOWN[os.path.abspath(final)] = (digest[0], _record_of(run, result))
+    prov = tuple((k, root[k]) for k in _PART_PROVENANCE if k in root)
+    _KNOWN[os.path.abspath(final)] = (digest[0], _record_of(run, result), prov)
     return final
 
 
@@ -307,6 +309,7 @@ def read_records(out: Path, runs: Sequence[RunSpec]) -> dict[str, RunRecord]:
                 if str(f.attrs.get(ATTRS_CHECKSUM, "")) != attrs_sha256(f):
                     continue
                 verify_datasets(g)
+                prov = tuple((k, str(f.attrs[k])) for k in _PART_PROVENANCE if k in f.attrs)
                 rec = RunRecord(
                     r.run_id,
                     str(g.attrs["status"]),
@@ -318,7 +321,7 @@ def read_records(out: Path, runs: Sequence[RunSpec]) -> dict[str, RunRecord]:
         except (OSError, KeyError):
             continue  # unreadable or damaged part: the run counts as not done (re-run)
         recs[r.run_id] = rec
-        _KNOWN[key] = (sha, rec)
+        _KNOWN[key] = (sha, rec, prov)
     return recs
 
 
@@ -346,10 +349,22 @@ def rebuild_combined(
         grp = f.create_group("runs")
         for r in runs:
             p = part_path(out, r.run_id)
-            if r.run_id not in records:
+            rec = records.get(r.run_id)
+            if rec is None:
                 n["pending"] += 1
                 continue
+            known = _KNOWN.get(os.path.abspath(p))
             try:
+                if known is not None and known[1] is rec and not rec.has_signals:
+                    # A part this process wrote or verified, without datasets (no dimension
+                    # scales to attach again): HDF5's copy alone, its provenance remembered
+                    # (a third of the time of the general path below).
+                    _copy_run_group(p, grp, r.run_id)
+                    g = grp[r.run_id]
+                    for k, v in known[2]:
+                        g.attrs[f"computed_{k}"] = v
+                    n["ok" if rec.status == "ok" else "failed"] += 1
+                    continue
                 with h5py.File(p, "r") as src:
                     copy_group(src["run"], grp, r.run_id)
                     g = grp[r.run_id]
@@ -365,6 +380,18 @@ def rebuild_combined(
             f.attrs[f"n_{state}"] = count
         f.attrs["complete"] = n["pending"] == 0
     return final
+
+
+def _copy_run_group(part: Path, dest: Any, name: str) -> None:
+    """HDF5's copy of a part's ``run`` group to ``dest[name]``, as ``h5py.Group.copy`` makes
+    it (the same link creation properties), the part opened without h5py's file object."""
+    from h5py._hl.base import dlcpl
+
+    fid = h5py.h5f.open(os.fsencode(part), h5py.h5f.ACC_RDONLY)
+    try:
+        h5py.h5o.copy(fid, b"run", dest.id, name.encode(), None, dlcpl)
+    finally:
+        fid.close()
 
 
 def sweep_summary(
