@@ -181,3 +181,35 @@ def test_combined_file_from_remembered_parts_equals_the_general_copy(tmp_path):
     with h5py.File(out / st.COMBINED, "r") as f:
         assert f.attrs["n_ok"] == 2 and f.attrs["n_failed"] == 1 and f.attrs["complete"]
         assert "computed_created_utc" in f[f"runs/{runs[0].run_id}"].attrs
+
+
+@pytest.mark.parametrize(
+    "value", ["", "text", "ünïcode — dash", 0.1, -0.0, math.nan, math.inf, 3, -(2**63), 2**63 - 1]
+)
+def test_fast_attributes_are_the_ones_h5py_writes(tmp_path, value):
+    """store.hdf5.set_attr writes the attribute h5py's ``attrs[key] = value`` writes: the same
+    HDF5 type (class, size, string encoding), shape and value read back; what it does not
+    write itself (other types, an existing name) goes through h5py."""
+    from humads_pin.store.hdf5 import new_hdf5, set_attr
+
+    with new_hdf5(tmp_path / "a.h5") as f:
+        f.attrs["slow"] = value
+        set_attr(f, "fast", value)
+        set_attr(f, "array", np.arange(3.0))  # through h5py
+        set_attr(f, "slow", "replaced")  # exists: through h5py
+        assert f.attrs["slow"] == "replaced"
+    with new_hdf5(tmp_path / "b.h5") as f:
+        f.attrs["slow"] = value
+        slow = f.attrs.get_id("slow")
+        set_attr(f, "fast", value)
+        fast = f.attrs.get_id("fast")
+        assert fast.get_type() == slow.get_type()
+        assert fast.get_type().get_class() == slow.get_type().get_class()
+        assert fast.get_space().shape == slow.get_space().shape
+        assert st._attr_bytes(f.attrs["fast"]) == st._attr_bytes(f.attrs["slow"])
+        assert type(f.attrs["fast"]) is type(f.attrs["slow"])
+        if isinstance(value, str):
+            assert fast.get_type().get_cset() == slow.get_type().get_cset()
+            assert fast.get_type().is_variable_str() == slow.get_type().is_variable_str()
+    with h5py.File(tmp_path / "a.h5", "r") as f:
+        assert list(f.attrs["array"]) == [0.0, 1.0, 2.0]

@@ -179,7 +179,49 @@ def write_group(grp, tree: Mapping[str, Any], scales: Mapping[str, Any] | None =
         if isinstance(val, Mapping):
             write_group(grp.require_group(key), val, scales)
         else:
-            grp.attrs[key] = attr_value(val)
+            set_attr(grp, key, attr_value(val))
+
+
+#: HDF5 types (in the file, in memory) of the attribute values :func:`set_attr` writes itself,
+#: as ``h5py`` makes them (``h5t.py_create`` of the value's NumPy type, logical and not).
+_ATTR_TYPES: dict[type, tuple[np.dtype, Any, Any]] = {}
+_SCALAR_SPACE: list[Any] = []
+
+
+def _attr_types(kind: type) -> tuple[np.dtype, Any, Any]:
+    if kind not in _ATTR_TYPES:
+        dtype = {str: h5py.string_dtype(), float: np.dtype("f8"), int: np.dtype("i8")}[kind]
+        _ATTR_TYPES[kind] = (
+            dtype,
+            h5py.h5t.py_create(dtype, logical=True),
+            h5py.h5t.py_create(dtype),
+        )
+    return _ATTR_TYPES[kind]
+
+
+def set_attr(obj: Any, key: str, value: Any) -> None:
+    """``obj.attrs[key] = value``, the same attribute (type, shape, bytes) in less than half
+    the time for a new scalar string, float or integer: ``h5py``'s ``AttributeManager``
+    (checks, type guessing, ~80 us an attribute) is most of writing a part file of ~60 of them;
+    here the HDF5 calls it ends in are made directly. Anything else goes through ``h5py``."""
+    kind = type(value)
+    name = key.encode("ascii", "ignore")
+    if (
+        kind not in (str, float, int)
+        or (kind is int and not -(2**63) <= value < 2**63)
+        or name.decode("ascii") != key
+        or h5py.h5a.exists(obj.id, name)
+    ):
+        obj.attrs[key] = value
+        return
+    dtype, file_type, mem_type = _attr_types(kind)
+    if not _SCALAR_SPACE:
+        _SCALAR_SPACE.append(h5py.h5s.create(h5py.h5s.SCALAR))
+    attr = h5py.h5a.create(obj.id, name, file_type, _SCALAR_SPACE[0])
+    try:
+        attr.write(np.array(value, dtype=dtype), mtype=mem_type)
+    finally:
+        attr.close()
 
 
 def attr_value(val: Any) -> Any:

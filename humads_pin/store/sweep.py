@@ -48,6 +48,7 @@ from humads_pin.store.hdf5 import (
     new_hdf5,
     provenance,
     remove_temporaries,
+    set_attr,
     verify_datasets,
     write_group,
 )
@@ -271,10 +272,10 @@ def write_part(out: Path, run: RunSpec, result: Mapping[str, Any]) -> Path:
     digest: list[str] = []
     with new_hdf5(final, digest) as f:
         for k, v in root.items():
-            f.attrs[k] = v
+            set_attr(f, k, v)
         write_group(f, tree)
         # The checksum of what reads back: from the values, else from the file itself.
-        f.attrs[ATTRS_CHECKSUM] = tree_attrs_sha256(root, tree) or attrs_sha256(f)
+        set_attr(f, ATTRS_CHECKSUM, tree_attrs_sha256(root, tree) or attrs_sha256(f))
     prov = tuple((k, root[k]) for k in _PART_PROVENANCE if k in root)
     _KNOWN[os.path.abspath(final)] = (digest[0], _record_of(run, result), prov)
     return final
@@ -362,7 +363,7 @@ def rebuild_combined(
                     _copy_run_group(p, grp, r.run_id)
                     g = grp[r.run_id]
                     for k, v in known[2]:
-                        g.attrs[f"computed_{k}"] = v
+                        set_attr(g, f"computed_{k}", v)
                     n["ok" if rec.status == "ok" else "failed"] += 1
                     continue
                 with h5py.File(p, "r") as src:
