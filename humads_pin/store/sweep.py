@@ -32,6 +32,7 @@ from typing import Any
 
 import h5py
 import numpy as np
+from h5py._hl.base import dlcpl  # h5py's link creation properties (Group.copy's)
 
 from humads_pin.core.figures import pyplot
 from humads_pin.core.files import to_jsonable
@@ -386,8 +387,6 @@ def rebuild_combined(
 def _copy_run_group(part: Path, dest: Any, name: str) -> None:
     """HDF5's copy of a part's ``run`` group to ``dest[name]``, as ``h5py.Group.copy`` makes
     it (the same link creation properties), the part opened without h5py's file object."""
-    from h5py._hl.base import dlcpl
-
     fid = h5py.h5f.open(os.fsencode(part), h5py.h5f.ACC_RDONLY)
     try:
         h5py.h5o.copy(fid, b"run", dest.id, name.encode(), None, dlcpl)
