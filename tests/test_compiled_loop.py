@@ -99,6 +99,26 @@ def test_the_eps_equals_the_block_by_block_loop(eps_scenario, eps_models, cond, 
     assert np.abs(sig["aligning_torque"]).max() > 0.1
 
 
+@pytest.mark.parametrize(("cond", "mode", "eps"), [("conflict1", "tense", False),
+                                                  ("conflict2", "relaxed", True)])  # fmt: skip
+def test_cabin_loads_equal_the_block_by_block_loop(default_scenario, cond, mode, eps, monkeypatch):
+    """The car's motion held as the cabin's each outer step, its generalized force on the arms
+    each physics step (numba's RNEA against Pinocchio's free-flyer twin), with either column."""
+    sc = dataclasses.replace(
+        default_scenario, cabin=dataclasses.replace(default_scenario.cabin, inertial_loads=True)
+    )
+    if eps:
+        sc = dataclasses.replace(sc, steering=dataclasses.replace(sc.steering, model="eps"))
+    fast, slow = _both(sc, cond, mode, Models(sc), monkeypatch)
+    assert "compiled end to end" in fast.blocks["loop"]
+    _assert_same(fast, slow)
+    _assert_same_metrics(fast, slow)
+    # The cabin's loads moved the arms (else the test would not test them).
+    fixed = dataclasses.replace(sc, cabin=default_scenario.cabin)
+    still = loop.simulate(fixed, CONDITIONS[cond], sc.modes[mode], Models(fixed))
+    assert np.abs(fast.signals["joint_torque"] - still.signals["joint_torque"]).max() > 0.1
+
+
 def test_yielding_assist_and_a_delay_off_the_grid(default_scenario, models, monkeypatch):
     """The yielding assist (its state advanced in the kernel) and a population's steering delay
     that is no whole number of outer steps (the delay lines interpolate)."""
@@ -143,7 +163,6 @@ def test_the_final_states_are_left_as_the_block_loop_leaves_them(default_scenari
     [
         (lambda s: {"simulation": dataclasses.replace(s.simulation, engine="reference")},
          "not the compiled one"),
-        (lambda s: {"cabin": dataclasses.replace(s.cabin, inertial_loads=True)}, "cabin loads"),
         (lambda s: {"driver": dataclasses.replace(s.driver, steering="two_point")},
          "steering law"),
     ],

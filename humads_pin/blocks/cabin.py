@@ -44,6 +44,10 @@ import numpy as np
 import pinocchio as pin
 
 from humads_pin.core.errors import InputError
+from humads_pin.kernels.cabin import cabin_acceleration
+
+# The kernel's Python source (called once per outer step; the compiled loop calls the kernel).
+_cabin_acceleration = cabin_acceleration.py_func
 
 
 @dataclass(frozen=True)
@@ -106,14 +110,12 @@ def vehicle_cabin_motion(
     Returns:
         The cabin origin's acceleration, the yaw rate and the yaw acceleration, cabin axes.
     """
-    cb, sb = math.cos(beta_rad), math.sin(beta_rad)
-    ax = speed_rate_mps2 * cb - normal_accel_mps2 * sb
-    ay = speed_rate_mps2 * sb + normal_accel_mps2 * cb
     px, py, _ = driver_position_m
     r, rd = float(yaw_rate_radps), float(yaw_accel_radps2)
-    # alpha x p = rd (-py, px, 0); omega x (omega x p) = -r^2 (px, py, 0) for rotation about z.
-    a_o = (ax - rd * py - r * r * px, ay + rd * px - r * r * py, 0.0)
-    return CabinMotion(a_o, (0.0, 0.0, r), (0.0, 0.0, rd))
+    ax, ay = _cabin_acceleration(
+        float(beta_rad), r, rd, float(speed_rate_mps2), float(normal_accel_mps2), px, py
+    )
+    return CabinMotion((ax, ay, 0.0), (0.0, 0.0, r), (0.0, 0.0, rd))
 
 
 def motion_from_vehicle(

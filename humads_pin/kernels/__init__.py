@@ -16,9 +16,10 @@ torque on the wheel, column sensor), :mod:`.integrator` (the semi-implicit grip 
 :mod:`.bicycle` (vehicle rates, RK4), :mod:`.tyre` (Magic Formula, brush, load transfer,
 relaxation), :mod:`.single_track` (the nonlinear vehicle's rates, RK4), :mod:`.steering` (the
 EPS), :mod:`.ik` (the posture table's IK), :mod:`.rigid_body` (kinematics, CRBA, RNEA, cabin
-force), :mod:`.reasoning` (eqs. 1-2, delay lines), :mod:`.ads` (eq. 9, the yielding law, the
-actuator's limit) and :mod:`.layout` (named offsets of flat vectors). The closed loop compiled
-end to end (:mod:`humads_pin.sim.compiled_loop`) assembles them into one run.
+force), :mod:`.cabin` (the cabin's motion from the car's), :mod:`.reasoning` (eqs. 1-2, delay
+lines), :mod:`.ads` (eq. 9, the yielding law, the actuator's limit) and :mod:`.layout` (named
+offsets of flat vectors). The closed loop compiled end to end
+(:mod:`humads_pin.sim.compiled_loop`) assembles them into one run.
 """
 
 from __future__ import annotations

@@ -10,7 +10,11 @@ every block of the run is one it knows (:func:`compiled_plan` says which and why
   before the run, by the reference block itself (``RunReference``'s grid samples);
 - reasoning: eqs. 1-2 (kernels/reasoning.py) for the driver (the paper's law, or frozen) and
   the ADS, each with its pedal and steering delay lines;
-- loads: none; cabin: none;
+- loads: none;
+- cabin: none, or the car's motion as the cabin's (kernels/cabin.py ``cabin_acceleration`` on
+  the car's rates, as blocks/cabin.py ``motion_from_vehicle``) held over the outer step, and
+  its generalized force on the arms (kernels/rigid_body.py ``cabin_force``, as
+  ``CabinLoads.generalized_force``) at each physics step's state before the arm step;
 - steering: the paper's column, or the EPS: its aligning load (kernels/steering.py
   ``aligning_load``, as blocks/steering.py ``EpsSteering.load``) held in the plant's ``steer``
   vector each outer step, the car steered by the pinion angle (the core step integrates the
@@ -22,7 +26,7 @@ every block of the run is one it knows (:func:`compiled_plan` says which and why
   called from Python);
 - vehicle: the linear bicycle model's RK4 (kernels/bicycle.py).
 
-Anything else (a road, a gust, cabin loads, a plug-in law or assist, the single-track
+Anything else (a road, a gust, a plug-in law or assist, the single-track
 car, the reference engine, a step-wise session, hands off) runs in ``OuterLoop``: Python is then
 called for those blocks only where they are. The logs have the same layout either way (the
 loop allocates them), and ``tests/test_compiled_loop.py`` checks every signal of every
@@ -50,6 +54,7 @@ from numba import njit
 from humads_pin.blocks.ads.block import NoAssist, PaperAssist, PluginAssist
 from humads_pin.blocks.ads.yielding import YieldingAds
 from humads_pin.blocks.arm import CompiledArm
+from humads_pin.blocks.cabin import CabinMotion
 from humads_pin.blocks.compiled import OUTPUT, PAR, RC_OK, WORK, core_step
 from humads_pin.blocks.crosswind import NoLoads
 from humads_pin.blocks.reasoning import StraightRoadSpec
@@ -59,7 +64,8 @@ from humads_pin.blocks.steering import EpsSteering, PaperColumn
 from humads_pin.blocks.vehicle import MIN_SPEED_MPS, RK4_STABILITY_LIMIT, Vehicle
 from humads_pin.kernels import source_digest
 from humads_pin.kernels.ads import eq9_torque, new_yield_state, saturate, yielding_authority
-from humads_pin.kernels.bicycle import rk4_step, tyre_forces
+from humads_pin.kernels.bicycle import rates, rk4_step, tyre_forces
+from humads_pin.kernels.cabin import cabin_acceleration
 from humads_pin.kernels.grip import GRIP_STATE
 from humads_pin.kernels.layout import Layout
 from humads_pin.kernels.reasoning import (
@@ -71,9 +77,9 @@ from humads_pin.kernels.reasoning import (
     pedal_command,
     predicted_offset,
 )
-from humads_pin.kernels.rigid_body import WORK_COLS, YO_COLS, dynamics
+from humads_pin.kernels.rigid_body import WORK_COLS, YO_COLS, cabin_force, dynamics
 from humads_pin.kernels.steering import ALIGNING_STEP_RAD, STEER, aligning_load
-from humads_pin.sim.builder import Blocks, NoCabin
+from humads_pin.sim.builder import Blocks, CabinBlock, NoCabin
 
 __all__ = ["CompiledPlan", "compiled_plan", "run_compiled"]
 
@@ -121,6 +127,9 @@ CAR = Layout(
         ("max_brake", 1),
     )
 )
+#: The cabin: its loads on (1.0) or off, the cabin origin's x and y from the car's CG, body
+#: axes [m] (blocks/cabin.py ``CabinParams.driver_position_m``).
+CABIN = Layout((("on", 1), ("px", 1), ("py", 1)))
 #: The steering system (kind 0 the paper's column, 1 the EPS) and the EPS's trail: mechanical
 #: and zero-slip pneumatic [m], the sliding slip angle [rad] (blocks/steering.py
 #: ``SteeringParams``).
@@ -136,6 +145,7 @@ _AS = ASSIST.offsets
 _CA = CAR.offsets
 _SS = STATUS.offsets
 _SG = STEERING.offsets
+_CB = CABIN.offsets
 _ST = STEER.offsets
 _W_OUT = OUTPUT.size
 _W_SENSOR = OUTPUT.offsets.sensor_torque
@@ -190,6 +200,14 @@ def _road_angle(eps: bool, q: np.ndarray, st: np.ndarray) -> float:
     return st[_ST.theta] if eps else q[q.shape[0] - 1]
 
 
+@njit(cache=True, inline="always")
+def _pedal_force(car: np.ndarray, pedal: float) -> float:
+    """The pedal's longitudinal force [N] (blocks/vehicle.py ``pedal_force_n``)."""
+    pc = min(100.0, max(-100.0, pedal))
+    acc = car[_CA.max_drive] if pc >= 0.0 else car[_CA.max_brake]
+    return car[_CA.p + 4] * acc * pc / 100.0
+
+
 @njit(cache=True)
 def _dynamics(
     tree: np.ndarray,
@@ -207,6 +225,23 @@ def _dynamics(
     own: compiled once, called by :func:`_run` (inlining it there would triple the compile
     time for no measurable speed)."""
     dynamics(tree, q, v, omi, jac, yo, ycrb, m_mat, nle, work)
+
+
+@njit(cache=True)
+def _cabin_force(
+    tree: np.ndarray,
+    jac: np.ndarray,
+    yo: np.ndarray,
+    v: np.ndarray,
+    nle: np.ndarray,
+    base_v: np.ndarray,
+    base_a: np.ndarray,
+    tau: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """f_cabin of a step (kernels/rigid_body.py ``cabin_force``) as a function of its own, as
+    :func:`_dynamics`."""
+    cabin_force(tree, jac, yo, v, nle, base_v, base_a, tau, work)
 
 
 def _make_run(kernels_digest: str) -> Any:
@@ -227,6 +262,9 @@ def _make_run(kernels_digest: str) -> Any:
         ads_pedal: np.ndarray,
         ads_steer: np.ndarray,
         assist: np.ndarray,
+        cabin: np.ndarray,
+        base_v: np.ndarray,
+        base_a: np.ndarray,
         steering: np.ndarray,
         vs: np.ndarray,
         car: np.ndarray,
@@ -268,6 +306,7 @@ def _make_run(kernels_digest: str) -> Any:
             loop_idx[0], loop_idx[1], loop_idx[2], loop_idx[3], loop_idx[4]
         )  # fmt: skip
         kind = int(assist[_AS.kind])
+        cabin_on = cabin[_CB.on] > 0.5
         eps = steering[_SG.kind] > 0.5
         t_m, t_p = steering[_SG.mechanical_trail], steering[_SG.pneumatic_trail]
         alpha_sl = steering[_SG.sliding_slip]
@@ -285,7 +324,7 @@ def _make_run(kernels_digest: str) -> Any:
         for j in range(n_outer):
             status[_SS.outer] = j
             # begin: reference (sampled at t0 + j every dt before the run) -> reasoning ->
-            # loads (none) -> cabin (none) -> steering, at the outer rate
+            # loads (none) -> cabin -> steering, at the outer rate
             delta = _road_angle(eps, q, st)
             x, y, psi, beta, r, speed = vs[0], vs[1], vs[2], vs[3], vs[4], vs[5]
             row = outer_log[j]
@@ -308,6 +347,15 @@ def _make_run(kernels_digest: str) -> Any:
                 return
             fyf, fyr = tyre_forces(beta, r, speed, delta * inv_ratio, kf2, kr2, lf, lr)
             a_y = (fyf + fyr + 0.0) / mass
+            if cabin_on:  # the car's motion, held over the outer step (hold_cabin_motion)
+                d = rates(
+                    psi, beta, r, speed, delta * inv_ratio, _pedal_force(car, pedal), 0.0, 0.0,
+                    p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7],
+                )  # fmt: skip
+                ax, ay = cabin_acceleration(
+                    beta, r, d[4], d[5], speed * (d[3] + r), cabin[_CB.px], cabin[_CB.py]
+                )
+                base_v[5], base_a[0], base_a[1], base_a[5] = r, ax, ay, d[4]
             if eps:  # the aligning load, held over the outer step (hold_aligning_load)
                 fy1, _ = tyre_forces(
                     beta, r, speed, (delta + ALIGNING_STEP_RAD) * inv_ratio, kf2, kr2, lf, lr
@@ -344,6 +392,8 @@ def _make_run(kernels_digest: str) -> Any:
                         ) * t9  # fmt: skip
                     t_ads, saturated = saturate(t9, limit)
                 _dynamics(tree, q, v, omi, jac, yo, ycrb, m_up, nle, rb_work)
+                if cabin_on:  # f_cabin at this step's (q, v)
+                    _cabin_force(tree, jac, yo, v, nle, base_v, base_a, f_cab, rb_work)
                 steps += 1
                 rc = core_step(
                     m_up, nle, jac, omi, q, v, par, coef, w, d_raw, d_raw_dot, d2, t_ads,
@@ -372,13 +422,11 @@ def _make_run(kernels_digest: str) -> Any:
                 if h * car[_CA.lam_per_v] > RK4_STABILITY_LIMIT * speed:
                     status[_SS.rc] = _RC_VEHICLE_RK4
                     return
-                pc = min(100.0, max(-100.0, pedal))
-                acc = car[_CA.max_drive] if pc >= 0.0 else car[_CA.max_brake]
-                f_pedal = mass * acc * pc / 100.0
                 pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7])
                 nx = rk4_step(
-                    (x, y, psi, beta, r, speed), h, delta_mean * inv_ratio, f_pedal, 0.0, 0.0, pt
-                )
+                    (x, y, psi, beta, r, speed), h, delta_mean * inv_ratio,
+                    _pedal_force(car, pedal), 0.0, 0.0, pt,
+                )  # fmt: skip
                 vs[0], vs[1], vs[2], vs[3], vs[4], vs[5] = nx
                 if not math.isfinite(nx[0] + nx[1] + nx[2] + nx[3] + nx[4] + nx[5]) or not (
                     nx[5] > MIN_SPEED_MPS
@@ -429,8 +477,9 @@ def compiled_plan(b: Blocks) -> CompiledPlan | str:
     arm = b.arm
     if not isinstance(arm, CompiledArm):
         return "the arm engine is not the compiled one (reference engine or hands off)"
-    if arm.cabin is not None or not isinstance(b.cabin, NoCabin):
-        return "cabin loads are on"
+    cabin_on = type(b.cabin) is CabinBlock
+    if not (cabin_on or type(b.cabin) is NoCabin) or cabin_on != (arm.cabin is not None):
+        return "the cabin block is not a built-in one"
     steering = type(b.steering)
     if steering not in (PaperColumn, EpsSteering) or arm.plant.eps != (steering is EpsSteering):
         return "the steering system is not the paper's column or the built-in EPS"
@@ -525,6 +574,12 @@ def run_compiled(
             assist[ASSIST.amin] = y.min_authority
             assist[ASSIST.tau_yield] = y.yield_time_s
             assist[ASSIST.tau_recover] = y.recover_time_s
+    cabin = np.zeros(CABIN.size)
+    if arm.cabin is not None:
+        assert isinstance(b.cabin, CabinBlock)
+        cabin[CABIN.on] = 1.0
+        cabin[CABIN.px], cabin[CABIN.py] = b.cabin.params.driver_position_m[:2]
+    base_v, base_a = np.zeros(6), np.zeros(6)  # the cabin's (0, omega) and (a_O, alpha)
     steering = np.zeros(STEERING.size)
     if plant.eps:
         sp = b.steering.params
@@ -546,11 +601,11 @@ def run_compiled(
     status[STATUS.steps], status[STATUS.t_s] = plant.step_count, plant.t_s
     # What a failed run restores (the replay starts where this run started).
     start = (plant.q.copy(), plant.v.copy(), plant.t_s, veh.state, veh.t_s, ystate.copy(),
-             core.work.copy(), plant.steer.copy())  # fmt: skip
+             core.work.copy(), plant.steer.copy(), plant.cabin_gen_force.copy())  # fmt: skip
     _run(
         tm.dt_s, tm.every, tm.n_steps, tm.t0_s, ref,
         drv, drv_pedal, drv_steer, plan.ads is not None, ads, ads_pedal, ads_steer,
-        assist, steering, vs, car,
+        assist, cabin, base_v, base_a, steering, vs, car,
         tree, plant.q, plant.v, core.parameters, core.coefficients, core.work,
         np.asfortranarray(np.zeros((nv, nv))), np.zeros(nv), np.asfortranarray(np.zeros((6, nv))),
         np.zeros((nj, 12)), np.zeros((nj, YO_COLS)), np.zeros((nj, YO_COLS)),
@@ -558,9 +613,9 @@ def run_compiled(
         outer_log, outer_idx, loop_log, loop_idx, arm_log, joint_log, ystate, status,
     )  # fmt: skip
     if status[STATUS.rc] != 0.0:
-        q0, v0, pt0, vs0, vt0, y0, w0, st0 = start
+        q0, v0, pt0, vs0, vt0, y0, w0, st0, f0 = start
         plant.set_state(q0, v0, t_s=pt0)
-        plant.steer[:] = st0
+        plant.steer[:], plant.cabin_gen_force[:] = st0, f0
         veh.set_state(vs0, t_s=vt0)
         ystate[:] = y0
         core.work[:] = w0
@@ -576,6 +631,11 @@ def run_compiled(
         actuator.saturated = bool(status[STATUS.saturated])
     if plan.yielding is not None:
         plan.yielding.authority = float(ystate[0])
+    if arm.cabin is not None:  # the motion of the last outer step, as hold_cabin_motion leaves it
+        a, w = base_a.tolist(), base_v.tolist()
+        arm.cabin.set_motion(
+            CabinMotion((a[0], a[1], a[2]), (w[3], w[4], w[5]), (a[3], a[4], a[5]))
+        )
     return True
 
 
@@ -588,7 +648,8 @@ def _dummy_run() -> None:
         0.005, 4, 0, 0.0, f64((1, 5)),
         f64(REASON.size), new_delay(0.02, 0.4), new_delay(0.02, 0.2), False,
         f64(REASON.size), new_delay(0.02, 0.4), new_delay(0.02, 0.2),
-        f64(ASSIST.size), f64(STEERING.size), f64(6), f64(CAR.size),
+        f64(ASSIST.size), f64(CABIN.size), f64(6), f64(6), f64(STEERING.size), f64(6),
+        f64(CAR.size),
         f64(10), f64(nv), f64(nv), f64(PAR.size), f64((200, 4, nv - 1)), f64(WORK.size),
         np.asfortranarray(f64((nv, nv))), f64(nv), np.asfortranarray(f64((6, nv))),
         f64((nj, 12)), f64((nj, YO_COLS)), f64((nj, YO_COLS)), f64((nj, WORK_COLS)),
