@@ -5,9 +5,11 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
 import threading
+from pathlib import Path
 
 import pytest
 
@@ -15,14 +17,109 @@ from humads_pin.blocks.planner import PostureTable
 from humads_pin.blocks.plant import FREE_COLUMN, ArmWheelPlant, load_model
 from humads_pin.experiments.pool import end_dask_threads
 
+#: The compiled parts, in two groups of about equal compile time (cold cache: ~23 and ~30 CPU-s),
+#: one process each: the vehicle models' steps and the fused arm-wheel core (then the
+#: package's ``warm_up_compiled``, which by then loads them and the IK, and compiles any
+#: compiled part added since); the posture
+#: table's IK, then short reference-engine runs (the engine that calls the kernels from
+#: Python, each compiled on its own), on the EPS column and single-track vehicle, on the
+#: paper's column and linear vehicle, and with regrips (the bundled tight turn).
+_WARM_UP_GROUPS = (
+    """
+from humads_pin.blocks.compiled import warm_up as core
+from humads_pin.blocks.vehicles import warm_up as vehicles
+from humads_pin.sim.models import warm_up_compiled
+
+vehicles()
+core(verbose=False)
+warm_up_compiled(verbose=False)  # the package's own list: compiles any part not named here
+""",
+    """
+import dataclasses
+from humads_pin.blocks.steering import SteeringParams
+from humads_pin.blocks.vehicles import load_vehicle_params
+from humads_pin.experiments.run import run_one
+from humads_pin.kernels.ik import warm_up as ik
+from humads_pin.scenario.scenario import load_scenario
+
+def short_reference(sc, **changes):
+    return dataclasses.replace(
+        sc,
+        timing=dataclasses.replace(sc.timing, settle_s=0.05, analysis_s=0.1),
+        simulation=dataclasses.replace(sc.simulation, engine="reference"),
+        **changes,
+    )
+
+ik()
+sc = load_scenario()
+eps = SteeringParams(model="eps")
+track = load_vehicle_params("bmw_320i", model="single_track")
+run_one(short_reference(sc, steering=eps, vehicle=track), "conflict2", "tense")
+run_one(short_reference(sc), "conflict2", "tense")
+run_one(short_reference(load_scenario("tight_turn")), "mc", "tense")
+""",
+)
+
+#: How long the warm-up may take [s]: a bound on a wait (a cold cache on a loaded machine),
+#: not on speed; past it the tests compile what they use themselves.
+_WARM_UP_WAIT_S = 600.0
+
+
+def _warm_up_numba() -> None:
+    """Fill numba's on-disk cache (``cache=True``) with every compiled function before any test
+    runs, so that the xdist workers and the commands the tests start load them instead of
+    each compiling the same functions at once (~24 CPU-s per process when the cache is cold).
+
+    The groups compile in parallel processes (2 cores), not in this one: a run without
+    xdist keeps the state its tests would see alone. The processes import the same
+    ``humads_pin`` as this one, so the cache entries are those the workers look up (numba
+    keys them by source file and signature; the fused core also by
+    ``kernels.source_digest``). A failure here is not a test failure: the tests then compile
+    what they use, as before."""
+    import humads_pin
+
+    root = str(Path(humads_pin.__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
+    procs = [
+        subprocess.Popen([sys.executable, "-c", code], cwd=root, env=env)
+        for code in _WARM_UP_GROUPS
+    ]
+    for p in procs:
+        try:
+            p.wait(timeout=_WARM_UP_WAIT_S)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+        if p.returncode:
+            print(f"tests/conftest.py: numba warm-up exited {p.returncode}", file=sys.stderr)
+
 
 def pytest_configure(config):
     """One posture-table cache per test run (humads_pin.core.cache), made by the controller
     and inherited by the xdist workers and the commands the tests start: the user's own
-    cache is never touched, and no run depends on an earlier one."""
+    cache is never touched, and no run depends on an earlier one. With xdist, the controller
+    also compiles the numba functions once, before the workers start (``_warm_up_numba``)."""
     if not hasattr(config, "workerinput"):
         config._humads_cache = tempfile.mkdtemp(prefix="humads-pin-test-cache-")
         os.environ["HUMADS_PIN_CACHE_DIR"] = config._humads_cache
+        if getattr(config.option, "numprocesses", None) and not config.option.collectonly:
+            _warm_up_numba()
+
+
+#: A run without xdist of at least this many tests warms numba's cache up first as well (in
+#: parallel processes; a few tests compile only what they use, in this process).
+_WARM_UP_MIN_TESTS = 50
+
+
+def pytest_collection_finish(session):
+    config = session.config
+    if (
+        not hasattr(config, "workerinput")
+        and not getattr(config.option, "numprocesses", None)
+        and not config.option.collectonly
+        and len(session.items) >= _WARM_UP_MIN_TESTS
+    ):
+        _warm_up_numba()
 
 
 def pytest_unconfigure(config):
