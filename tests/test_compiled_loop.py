@@ -119,6 +119,71 @@ def test_cabin_loads_equal_the_block_by_block_loop(default_scenario, cond, mode,
     assert np.abs(fast.signals["joint_torque"] - still.signals["joint_torque"]).max() > 0.1
 
 
+def _single_track(sc, tyre: str = "magic_formula", eps: bool = False):
+    veh = dataclasses.replace(
+        sc.vehicle, model="single_track", tyre=dataclasses.replace(sc.vehicle.tyre, model=tyre)
+    )
+    sc = dataclasses.replace(sc, vehicle=veh)
+    if eps:
+        sc = dataclasses.replace(sc, steering=dataclasses.replace(sc.steering, model="eps"))
+    return sc
+
+
+@pytest.mark.parametrize(
+    ("cond", "mode", "tyre", "eps"),
+    [
+        ("mc", "tense", "magic_formula", False),
+        ("mc", "relaxed", "magic_formula", False),
+        ("conflict1", "tense", "magic_formula", False),
+        ("conflict1", "relaxed", "fiala", False),
+        ("conflict1", "tense", "magic_formula", True),
+    ],
+)
+def test_the_single_track_car_equals_the_block_by_block_loop(
+    default_scenario, cond, mode, tyre, eps, monkeypatch
+):
+    """The single-track car: its sub-stepped RK4 with the lagged slips, its lateral
+    acceleration with the pedal of its last step, its front force under the EPS."""
+    sc = _single_track(default_scenario, tyre, eps)
+    fast, slow = _both(sc, cond, mode, Models(sc), monkeypatch)
+    assert "compiled end to end" in fast.blocks["loop"]
+    _assert_same(fast, slow)
+    _assert_same_metrics(fast, slow)
+    # The nonlinear car is not the linear one (else the test would not test it).
+    linear = loop.simulate(default_scenario, CONDITIONS[cond], sc.modes[mode], Models(sc))
+    assert np.abs(fast.signals["y"] - linear.signals["y"]).max() > 1e-4  # 1e5 TOL
+
+
+def test_the_single_track_car_is_left_as_the_block_loop_leaves_it(default_scenario):
+    """Its lagged slips, clock, last pedal and peaks, after the run and after a failed one."""
+    sc = _single_track(default_scenario)
+    models = Models(sc)
+    ends = []
+    for compiled in (True, False):
+        b = build(sc, CONDITIONS["conflict1"], sc.modes["tense"], models)
+        lp = loop.OuterLoop(b)
+        plan = compiled_loop.compiled_plan(b)
+        assert not isinstance(plan, str)
+        if compiled:
+            assert lp.run_compiled(plan)
+        else:
+            for j in range(lp.n_outer):
+                lp.begin(j)
+                lp.advance(j)
+        car = b.vehicle
+        peaks = car.peak_lateral_acceleration_mps2, car.peak_tyre_lateral_acceleration_mps2
+        ends.append((np.array(car.full_state), car.t_s, car.last_pedal_pct, *peaks))
+    (s1, t1, p1, a1, b1), (s2, t2, p2, a2, b2) = ends
+    np.testing.assert_allclose(s1, s2, atol=TOL, rtol=TOL)
+    assert t1 == t2 and a1 > 1.0
+    assert (p1, a1, b1) == pytest.approx((p2, a2, b2), rel=TOL, abs=TOL)
+    b = build(sc, CONDITIONS["mc"], sc.modes["tense"], models)
+    b.arm.plant.v[0] = 1e4  # diverges: the car goes back to its start
+    start = b.vehicle.full_state
+    assert not loop.OuterLoop(b).run_compiled(compiled_loop.compiled_plan(b))
+    assert b.vehicle.full_state == start and b.vehicle.last_pedal_pct == 0.0
+
+
 def test_yielding_assist_and_a_delay_off_the_grid(default_scenario, models, monkeypatch):
     """The yielding assist (its state advanced in the kernel) and a population's steering delay
     that is no whole number of outer steps (the delay lines interpolate)."""
@@ -165,6 +230,9 @@ def test_the_final_states_are_left_as_the_block_loop_leaves_them(default_scenari
          "not the compiled one"),
         (lambda s: {"driver": dataclasses.replace(s.driver, steering="two_point")},
          "steering law"),
+        (lambda s: {"cabin": dataclasses.replace(s.cabin, inertial_loads=True),
+                    "vehicle": dataclasses.replace(s.vehicle, model="single_track")},
+         "single-track"),
     ],
 )  # fmt: skip
 def test_the_plan_says_why_a_run_is_not_compiled(default_scenario, models, change, reason):

@@ -35,10 +35,20 @@ from humads_pin.blocks.vehicle import (
     pedal_force_n,
 )
 from humads_pin.core.errors import InputError, SimulationError
-from humads_pin.kernels.single_track import axle_forces, rk4_step
+from humads_pin.kernels.single_track import (
+    acceleration_x,
+    axle_drive_forces,
+    axle_forces,
+    rk4_step,
+)
 from humads_pin.kernels.single_track import rates as _rates
 
+# The kernels' Python source where the block calls them once per outer step (numba's dispatch
+# would cost more than the arithmetic); the compiled loop (sim/compiled_loop.py) calls the
+# kernels themselves.
 _axle_forces = axle_forces.py_func
+_acceleration_x = acceleration_x.py_func
+_axle_drive_forces = axle_drive_forces.py_func
 
 
 def kernel_params(params: VehicleParams, g_mps2: float = G_MPS2) -> tuple[float, ...]:
@@ -160,13 +170,57 @@ class SingleTrackVehicle:
     yaw_rate_radps = property(lambda self: self._s[4], doc="Yaw rate r [rad/s].")
     speed_mps = property(lambda self: self._s[5], doc="Speed V [m/s].")
 
+    @property
+    def kernel_parameters(self) -> tuple[float, ...]:
+        """The kernels' parameter tuple ``p`` (kernels/single_track.py, :func:`kernel_params`)."""
+        return self._p
+
+    @property
+    def tyre(self) -> tuple[tuple[float, ...], int]:
+        """The kernels' tyre tuple ``tp`` and tyre model id ``kind``."""
+        return self._tp, self._kind
+
+    @property
+    def substep_rates_per_speed(self) -> tuple[float, float]:
+        """What :meth:`step`'s sub-steps bound: |trace A| V of the lateral modes [m/s^2] and the
+        tyres' lag 1 / sigma [1/m] (the eigenvalue bound is the larger of the first over V
+        and V times the second)."""
+        return float(self._lam_per_v), float(self._inv_sigma)
+
+    @property
+    def full_state(self) -> tuple[float, ...]:
+        """(x, y, psi, beta, r, V, lagged front slip, lagged rear slip), :meth:`restore`'s."""
+        return self._s
+
+    @property
+    def last_pedal_pct(self) -> float:
+        """The pedal of the last :meth:`step` [%] (0 before it): the drive force's share of the
+        friction circle in :meth:`lateral_acceleration_mps2`."""
+        return self._pedal
+
+    def restore(
+        self,
+        full_state: tuple[float, ...],
+        *,
+        t_s: float,
+        pedal_pct: float,
+        peaks: tuple[float, float],
+    ) -> None:
+        """Overwrite the whole state as :meth:`step` leaves it (the compiled loop's final
+        state or its start): :attr:`full_state`, the time [s], :attr:`last_pedal_pct` [%] and
+        the two peaks [m/s^2]."""
+        x, y, psi, beta, r, v, af, ar = (float(c) for c in full_state)
+        self._s = (x, y, psi, beta, r, v, af, ar)
+        self.t_s, self._pedal = float(t_s), float(pedal_pct)
+        self.peak_lateral_acceleration_mps2, self.peak_tyre_lateral_acceleration_mps2 = peaks
+
     def _long_forces(self, pedal_pct: float) -> tuple[float, float]:
-        f = pedal_force_n(self.params, pedal_pct)
-        share = self.params.drive_front_share if f >= 0.0 else self.params.brake_front_share
-        return share * f, (1.0 - share) * f
+        p = self.params
+        f = pedal_force_n(p, pedal_pct)
+        return _axle_drive_forces(f, p.drive_front_share, p.brake_front_share)
 
     def _a_x(self, v: float, fxf: float, fxr: float) -> float:
-        return (fxf + fxr - self._p[11] - self._p[12] * v * v) / self._p[0]
+        return float(_acceleration_x(v, fxf, fxr, self._p))
 
     def _full_rates(
         self,

@@ -123,10 +123,37 @@ def rates(
 
 
 @njit(cache=True, inline="always")
-def _acc_x(v: float, fxf: float, fxr: float, p: tuple[float, ...]) -> float:
-    # The load transfer's a_x: the drive and resistance forces over the mass (CommonRoad uses
-    # its commanded acceleration the same way), not the tyres' lateral components.
+def acceleration_x(v: float, fxf: float, fxr: float, p: tuple[float, ...]) -> float:
+    """The load transfer's a_x [m/s^2]: the drive and resistance forces over the mass
+    (CommonRoad uses its commanded acceleration the same way), not the tyres' lateral
+    components.
+
+    Args:
+        v: speed [m/s].
+        fxf: front longitudinal force asked [N].
+        fxr: rear longitudinal force asked [N].
+        p: vehicle parameters (module docstring).
+    """
     return (fxf + fxr - p[11] - p[12] * v * v) / p[0]
+
+
+@njit(cache=True, inline="always")
+def axle_drive_forces(
+    f_pedal: float, drive_front_share: float, brake_front_share: float
+) -> tuple[float, float]:
+    """The pedal's longitudinal force split between the axles, as drive or brake force along
+    the wheels (blocks/single_track.py).
+
+    Args:
+        f_pedal: the pedal's force [N], > 0 drive, < 0 brake.
+        drive_front_share: the front axle's share of a drive force [1].
+        brake_front_share: its share of a brake force [1].
+
+    Returns:
+        (F_xf, F_xr) asked of the axles [N].
+    """
+    share = drive_front_share if f_pedal >= 0.0 else brake_front_share
+    return share * f_pedal, (1.0 - share) * f_pedal
 
 
 @njit(cache=True)
@@ -146,22 +173,22 @@ def rk4_step(
     the forces at each stage). Returns the new state, same order."""
     x0, y0, psi0, b0, r0, v0, af0, ar0 = state
     h = 0.5 * dt
-    k1 = rates(state, delta, fxf, fxr, f_ext, m_ext, _acc_x(v0, fxf, fxr, p), p, tp, kind)
+    k1 = rates(state, delta, fxf, fxr, f_ext, m_ext, acceleration_x(v0, fxf, fxr, p), p, tp, kind)
     s2 = (
         x0 + h * k1[0], y0 + h * k1[1], psi0 + h * k1[2], b0 + h * k1[3], r0 + h * k1[4],
         v0 + h * k1[5], af0 + h * k1[6], ar0 + h * k1[7],
     )  # fmt: skip
-    k2 = rates(s2, delta, fxf, fxr, f_ext, m_ext, _acc_x(s2[5], fxf, fxr, p), p, tp, kind)
+    k2 = rates(s2, delta, fxf, fxr, f_ext, m_ext, acceleration_x(s2[5], fxf, fxr, p), p, tp, kind)
     s3 = (
         x0 + h * k2[0], y0 + h * k2[1], psi0 + h * k2[2], b0 + h * k2[3], r0 + h * k2[4],
         v0 + h * k2[5], af0 + h * k2[6], ar0 + h * k2[7],
     )  # fmt: skip
-    k3 = rates(s3, delta, fxf, fxr, f_ext, m_ext, _acc_x(s3[5], fxf, fxr, p), p, tp, kind)
+    k3 = rates(s3, delta, fxf, fxr, f_ext, m_ext, acceleration_x(s3[5], fxf, fxr, p), p, tp, kind)
     s4 = (
         x0 + dt * k3[0], y0 + dt * k3[1], psi0 + dt * k3[2], b0 + dt * k3[3], r0 + dt * k3[4],
         v0 + dt * k3[5], af0 + dt * k3[6], ar0 + dt * k3[7],
     )  # fmt: skip
-    k4 = rates(s4, delta, fxf, fxr, f_ext, m_ext, _acc_x(s4[5], fxf, fxr, p), p, tp, kind)
+    k4 = rates(s4, delta, fxf, fxr, f_ext, m_ext, acceleration_x(s4[5], fxf, fxr, p), p, tp, kind)
     w = dt / 6.0
     return (
         x0 + w * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),

@@ -24,10 +24,12 @@ every block of the run is one it knows (:func:`compiled_plan` says which and why
 - arm: the compiled engine's fused step (blocks/compiled.py ``core_step``) on the rigid-body
   terms of kernels/rigid_body.py (instead of Pinocchio's ``crba`` and ``nonLinearEffects``
   called from Python);
-- vehicle: the linear bicycle model's RK4 (kernels/bicycle.py).
+- vehicle: the linear bicycle model's RK4 (kernels/bicycle.py), or the single-track car's
+  (kernels/single_track.py: its sub-stepped RK4, its lateral acceleration with the pedal of
+  its last step, its front force for the EPS, as blocks/single_track.py has them).
 
-Anything else (a road, a gust, a plug-in law or assist, the single-track
-car, the reference engine, a step-wise session, hands off) runs in ``OuterLoop``: Python is then
+Anything else (a road, a gust, a plug-in law or assist, cabin loads on the single-track car,
+the reference engine, a step-wise session, hands off) runs in ``OuterLoop``: Python is then
 called for those blocks only where they are. The logs have the same layout either way (the
 loop allocates them), and ``tests/test_compiled_loop.py`` checks every signal of every
 condition against ``OuterLoop`` on the compiled engine (1e-9; they differ only by the
@@ -60,6 +62,7 @@ from humads_pin.blocks.crosswind import NoLoads
 from humads_pin.blocks.reasoning import StraightRoadSpec
 from humads_pin.blocks.reference import RunReference
 from humads_pin.blocks.rigid_tree import tree_vector
+from humads_pin.blocks.single_track import SingleTrackVehicle
 from humads_pin.blocks.steering import EpsSteering, PaperColumn
 from humads_pin.blocks.vehicle import MIN_SPEED_MPS, RK4_STABILITY_LIMIT, Vehicle
 from humads_pin.kernels import source_digest
@@ -78,6 +81,9 @@ from humads_pin.kernels.reasoning import (
     predicted_offset,
 )
 from humads_pin.kernels.rigid_body import WORK_COLS, YO_COLS, cabin_force, dynamics
+from humads_pin.kernels.single_track import acceleration_x, axle_drive_forces, axle_forces
+from humads_pin.kernels.single_track import rates as single_track_rates
+from humads_pin.kernels.single_track import rk4_step as single_track_step
 from humads_pin.kernels.steering import ALIGNING_STEP_RAD, STEER, aligning_load
 from humads_pin.sim.builder import Blocks, CabinBlock, NoCabin
 
@@ -115,16 +121,27 @@ ASSIST = Layout(
         ("tau_recover", 1),
     )
 )
-#: The linear car (blocks/vehicle.py Vehicle): its kernel tuple (2 K_f, 2 K_r, l_f, l_r, m, I_z,
-#: F_rr, k_a), 1/i_s, the RK4 bound |trace A| V, the pedal map's drive and brake
-#: accelerations [m/s^2].
+#: The car: its model (0 the linear bicycle, blocks/vehicle.py ``Vehicle``; 1 the single-track
+#: car, blocks/single_track.py ``SingleTrackVehicle``), 1/i_s, the RK4 bound |trace A| V
+#: [m/s^2], the pedal map's drive and brake accelerations [m/s^2] and the mass [kg]; the linear
+#: car's kernel tuple (2 K_f, 2 K_r, l_f, l_r, m, I_z, F_rr, k_a; kernels/bicycle.py); the
+#: single-track car's kernel tuple and tyre tuple (kernels/single_track.py ``p``, ``tp``), its
+#: tyre model id, 1 / sigma [1/m] and the drive and brake front shares [1].
 CAR = Layout(
     (
-        ("p", 8),
+        ("model", 1),
         ("inv_ratio", 1),
         ("lam_per_v", 1),
         ("max_drive", 1),
         ("max_brake", 1),
+        ("mass", 1),
+        ("p", 8),
+        ("st_p", 15),
+        ("st_tp", 10),
+        ("tyre_kind", 1),
+        ("inv_sigma", 1),
+        ("drive_front", 1),
+        ("brake_front", 1),
     )
 )
 #: The cabin: its loads on (1.0) or off, the cabin origin's x and y from the car's CG, body
@@ -138,8 +155,9 @@ STEERING = Layout(
 )
 #: What the run leaves: its return code (0, else why it stopped), the outer step it reached,
 #: the physics steps taken and the plant's clock [s] (both from their values at the start),
-#: and the actuator's saturated flag of the last step (1.0).
-STATUS = Layout((("rc", 1), ("outer", 1), ("steps", 1), ("t_s", 1), ("saturated", 1)))
+#: the actuator's saturated flag of the last step (1.0) and the pedal of the car's last step
+#: [%] (from its value at the start: the single-track car's lateral acceleration reads it).
+STATUS = Layout((("rc", 1), ("outer", 1), ("steps", 1), ("t_s", 1), ("saturated", 1), ("pedal", 1)))
 _RE = REASON.offsets
 _AS = ASSIST.offsets
 _CA = CAR.offsets
@@ -205,7 +223,90 @@ def _pedal_force(car: np.ndarray, pedal: float) -> float:
     """The pedal's longitudinal force [N] (blocks/vehicle.py ``pedal_force_n``)."""
     pc = min(100.0, max(-100.0, pedal))
     acc = car[_CA.max_drive] if pc >= 0.0 else car[_CA.max_brake]
-    return car[_CA.p + 4] * acc * pc / 100.0
+    return car[_CA.mass] * acc * pc / 100.0
+
+
+@njit(cache=True, inline="always")
+def _single_track(car: np.ndarray) -> tuple[Any, Any, int]:
+    """The single-track kernels' ``p``, ``tp`` and tyre model id from :data:`CAR`."""
+    a, t = car[_CA.st_p : _CA.st_p + 15], car[_CA.st_tp : _CA.st_tp + 10]
+    p = (a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12], a[13],
+         a[14])  # fmt: skip
+    tp = (t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8], t[9])
+    return p, tp, int(car[_CA.tyre_kind])
+
+
+@njit(cache=True, inline="always")
+def _axle_drive(car: np.ndarray, pedal: float) -> tuple[float, float]:
+    """The single-track car's axle forces asked by the pedal [N] (its ``_long_forces``)."""
+    return axle_drive_forces(_pedal_force(car, pedal), car[_CA.drive_front], car[_CA.brake_front])
+
+
+@njit(cache=True, inline="always")
+def _front_force(car: np.ndarray, vs: np.ndarray, steer: float) -> tuple[float, float]:
+    """Both front tyres' lateral force [N] and the front slip angle [rad] at the held state with
+    the angle ``steer`` [rad, hand-wheel units]: the car's ``front_lateral_force_n`` and
+    ``front_slip_angle_rad`` (what the EPS's aligning load reads)."""
+    beta, r, v, delta_f = vs[3], vs[4], vs[5], steer * car[_CA.inv_ratio]
+    if car[_CA.model] < 0.5:
+        p = car[_CA.p : _CA.p + 8]
+        fyf, _ = tyre_forces(beta, r, v, delta_f, p[0], p[1], p[2], p[3])
+        return fyf, delta_f - beta - p[2] * r / v
+    sp, tp, tk = _single_track(car)
+    f = axle_forces(
+        beta, r, v, delta_f, vs[6], vs[7], 0.0, 0.0, acceleration_x(v, 0.0, 0.0, sp), sp, tp, tk
+    )  # coasting, as the car's query (it does not know the pedal)
+    return f[0], f[4]
+
+
+@njit(cache=True, inline="always")
+def _lateral_acceleration(car: np.ndarray, vs: np.ndarray, delta: float, pedal: float) -> float:
+    """The car's lateral acceleration now [m/s^2] with the angle ``delta`` [rad] held over its
+    next step and, for the single-track car, the pedal of its last step [%] (the car's
+    ``lateral_acceleration_mps2``, no external force)."""
+    beta, r, v, delta_f = vs[3], vs[4], vs[5], delta * car[_CA.inv_ratio]
+    if car[_CA.model] < 0.5:
+        p = car[_CA.p : _CA.p + 8]
+        fyf, fyr = tyre_forces(beta, r, v, delta_f, p[0], p[1], p[2], p[3])
+        return (fyf + fyr + 0.0) / p[4]
+    sp, tp, tk = _single_track(car)
+    fxf, fxr = _axle_drive(car, pedal)
+    d = single_track_rates(
+        (vs[0], vs[1], vs[2], beta, r, v, vs[6], vs[7]), delta_f, fxf, fxr, 0.0, 0.0,
+        acceleration_x(v, fxf, fxr, sp), sp, tp, tk,
+    )  # fmt: skip
+    return v * (d[3] + r)
+
+
+@njit(cache=True, inline="always")
+def _vehicle_step(car: np.ndarray, vs: np.ndarray, h: float, delta: float, pedal: float) -> int:
+    """The car over ``h`` [s] with the angle ``delta`` [rad] and the pedal [%] held (the car's
+    ``step``): the linear car's one RK4 step (refused where unstable), the single-track car's
+    equal sub-steps where one would be; 0, else the return code of the failure."""
+    v, delta_f = vs[5], delta * car[_CA.inv_ratio]
+    if car[_CA.model] < 0.5:
+        if h * car[_CA.lam_per_v] > RK4_STABILITY_LIMIT * v:
+            return _RC_VEHICLE_RK4
+        p = car[_CA.p : _CA.p + 8]
+        nx = rk4_step(
+            (vs[0], vs[1], vs[2], vs[3], vs[4], v), h, delta_f, _pedal_force(car, pedal), 0.0,
+            0.0, (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7]),
+        )  # fmt: skip
+        vs[0], vs[1], vs[2], vs[3], vs[4], vs[5] = nx
+    else:
+        sp, tp, tk = _single_track(car)
+        lam = max(car[_CA.lam_per_v] / v, v * car[_CA.inv_sigma])
+        n_sub = max(1, int(math.ceil(h * lam / RK4_STABILITY_LIMIT)))
+        h_sub = h / n_sub
+        fxf, fxr = _axle_drive(car, pedal)
+        s = (vs[0], vs[1], vs[2], vs[3], vs[4], v, vs[6], vs[7])
+        for _ in range(n_sub):
+            s = single_track_step(s, h_sub, delta_f, fxf, fxr, 0.0, 0.0, sp, tp, tk)
+        vs[0], vs[1], vs[2], vs[3], vs[4], vs[5], vs[6], vs[7] = s
+    total = vs[0] + vs[1] + vs[2] + vs[3] + vs[4] + vs[5] + vs[6] + vs[7]
+    if not math.isfinite(total) or not vs[5] > MIN_SPEED_MPS:
+        return _RC_VEHICLE_STATE
+    return 0
 
 
 @njit(cache=True)
@@ -312,8 +413,8 @@ def _make_run(kernels_digest: str) -> Any:
         alpha_sl = steering[_SG.sliding_slip]
         gain, limit = assist[_AS.gain], assist[_AS.limit]
         p = car[_CA.p : _CA.p + 8]
-        kf2, kr2, lf, lr, mass = p[0], p[1], p[2], p[3], p[4]
         inv_ratio = car[_CA.inv_ratio]
+        pedal_last = status[_SS.pedal]
         steps = int(status[_SS.steps])
         t_plant = status[_SS.t_s]
         saturated = status[_SS.saturated] > 0.5
@@ -345,9 +446,9 @@ def _make_run(kernels_digest: str) -> Any:
             if not math.isfinite(delta):
                 status[_SS.rc] = _RC_VEHICLE_INPUT
                 return
-            fyf, fyr = tyre_forces(beta, r, speed, delta * inv_ratio, kf2, kr2, lf, lr)
-            a_y = (fyf + fyr + 0.0) / mass
-            if cabin_on:  # the car's motion, held over the outer step (hold_cabin_motion)
+            a_y = _lateral_acceleration(car, vs, delta, pedal_last)
+            if cabin_on:  # the car's motion, held over the outer step (hold_cabin_motion); the
+                # linear car's rates: the plan keeps cabin loads on the single-track car out
                 d = rates(
                     psi, beta, r, speed, delta * inv_ratio, _pedal_force(car, pedal), 0.0, 0.0,
                     p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7],
@@ -357,12 +458,10 @@ def _make_run(kernels_digest: str) -> Any:
                 )
                 base_v[5], base_a[0], base_a[1], base_a[5] = r, ax, ay, d[4]
             if eps:  # the aligning load, held over the outer step (hold_aligning_load)
-                fy1, _ = tyre_forces(
-                    beta, r, speed, (delta + ALIGNING_STEP_RAD) * inv_ratio, kf2, kr2, lf, lr
-                )
-                alpha_f = delta * inv_ratio - beta - lf * r / speed
+                fy0, alpha_f = _front_force(car, vs, delta)
+                fy1, _ = _front_force(car, vs, delta + ALIGNING_STEP_RAD)
                 st[_ST.aligning0], st[_ST.aligning_slope] = aligning_load(
-                    fyf, fy1, alpha_f, inv_ratio, t_m, t_p, alpha_sl
+                    fy0, fy1, alpha_f, inv_ratio, t_m, t_p, alpha_sl
                 )
                 st[_ST.theta0], st[_ST.speed] = delta, speed
             row[x_c], row[y_c], row[psi_c], row[r_c], row[v_c] = x, y, psi, r, speed
@@ -418,20 +517,10 @@ def _make_run(kernels_digest: str) -> Any:
                 if not (math.isfinite(delta_mean) and math.isfinite(pedal)):
                     status[_SS.rc] = _RC_VEHICLE_INPUT
                     return
-                h = dt * every
-                if h * car[_CA.lam_per_v] > RK4_STABILITY_LIMIT * speed:
-                    status[_SS.rc] = _RC_VEHICLE_RK4
-                    return
-                pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7])
-                nx = rk4_step(
-                    (x, y, psi, beta, r, speed), h, delta_mean * inv_ratio,
-                    _pedal_force(car, pedal), 0.0, 0.0, pt,
-                )  # fmt: skip
-                vs[0], vs[1], vs[2], vs[3], vs[4], vs[5] = nx
-                if not math.isfinite(nx[0] + nx[1] + nx[2] + nx[3] + nx[4] + nx[5]) or not (
-                    nx[5] > MIN_SPEED_MPS
-                ):
-                    status[_SS.rc] = _RC_VEHICLE_STATE
+                pedal_last = status[_SS.pedal] = pedal
+                rc = _vehicle_step(car, vs, dt * every, delta_mean, pedal)
+                if rc != 0:
+                    status[_SS.rc] = rc
                     return
 
     return _run
@@ -488,8 +577,10 @@ def compiled_plan(b: Blocks) -> CompiledPlan | str:
     if not isinstance(b.loads, NoLoads):
         return "loads act on the car"
     veh = b.vehicle
-    if type(veh) is not Vehicle or not veh.compiled:
-        return "the vehicle is not the built-in linear model"
+    if not ((type(veh) is Vehicle and veh.compiled) or type(veh) is SingleTrackVehicle):
+        return "the vehicle is not a built-in model (the linear or the single-track car)"
+    if cabin_on and type(veh) is not Vehicle:
+        return "cabin loads on the single-track car (blocks/cabin.py takes the linear car's motion)"
     rs = b.reasoning
     driver = rs.driver.straight_road_spec()
     if driver is None:
@@ -549,7 +640,8 @@ def run_compiled(
     warm_up()
     tm = b.timing
     arm = b.arm
-    assert isinstance(arm, CompiledArm) and isinstance(b.vehicle, Vehicle)
+    assert isinstance(arm, CompiledArm)
+    assert isinstance(b.vehicle, Vehicle | SingleTrackVehicle)
     core, plant, veh = arm.core, arm.plant, b.vehicle
     n_outer = (tm.n_steps - 1) // tm.every + 1
     ref = _reference_samples(b, plan, n_outer)
@@ -588,20 +680,16 @@ def run_compiled(
         steering[STEERING.pneumatic_trail] = sp.pneumatic_trail_m
         steering[STEERING.sliding_slip] = sp.sliding_slip_angle_rad
     ystate = plan.yielding.state if plan.yielding is not None else new_yield_state()
-    vp = veh.params
-    car = np.zeros(CAR.size)
-    car[CAR.span("p")] = veh.kernel_parameters
-    car[CAR.inv_ratio] = 1.0 / vp.steering_ratio
-    car[CAR.lam_per_v] = veh.rk4_bound_per_speed
-    car[CAR.max_drive], car[CAR.max_brake] = vp.max_drive_accel_mps2, vp.max_brake_accel_mps2
-    vs = veh.state
+    car, vs = _car(veh)
     nv, nj = plant.nv, plant.model.njoints
     tree = tree_vector(plant.model)
     status = np.zeros(STATUS.size)
     status[STATUS.steps], status[STATUS.t_s] = plant.step_count, plant.t_s
+    status[STATUS.pedal], peaks = _car_pedal_and_peaks(veh)
     # What a failed run restores (the replay starts where this run started).
-    start = (plant.q.copy(), plant.v.copy(), plant.t_s, veh.state, veh.t_s, ystate.copy(),
-             core.work.copy(), plant.steer.copy(), plant.cabin_gen_force.copy())  # fmt: skip
+    start = (plant.q.copy(), plant.v.copy(), plant.t_s, vs.copy(), veh.t_s, ystate.copy(),
+             core.work.copy(), plant.steer.copy(), plant.cabin_gen_force.copy(),
+             float(status[STATUS.pedal]))  # fmt: skip
     _run(
         tm.dt_s, tm.every, tm.n_steps, tm.t0_s, ref,
         drv, drv_pedal, drv_steer, plan.ads is not None, ads, ads_pedal, ads_steer,
@@ -613,10 +701,10 @@ def run_compiled(
         outer_log, outer_idx, loop_log, loop_idx, arm_log, joint_log, ystate, status,
     )  # fmt: skip
     if status[STATUS.rc] != 0.0:
-        q0, v0, pt0, vs0, vt0, y0, w0, st0, f0 = start
+        q0, v0, pt0, vs0, vt0, y0, w0, st0, f0, pedal0 = start
         plant.set_state(q0, v0, t_s=pt0)
         plant.steer[:], plant.cabin_gen_force[:] = st0, f0
-        veh.set_state(vs0, t_s=vt0)
+        _set_car(veh, vs0, vt0, pedal0, peaks)
         ystate[:] = y0
         core.work[:] = w0
         return False
@@ -626,7 +714,9 @@ def run_compiled(
     for j in range(n_outer):
         if (j + 1) * tm.every < tm.n_steps:  # the outer steps after which the car stepped
             t_v += h  # as Vehicle.step advances its clock, step by step
-    veh.set_state(vs, t_s=t_v)
+    a_y = np.abs(outer_log[:n_outer, outer_idx[5]])  # what the car's lateral acceleration gave
+    peak = max(peaks[0], float(a_y.max())), max(peaks[1], float(a_y.max()))  # no external force
+    _set_car(veh, vs, t_v, float(status[STATUS.pedal]), peak)
     if actuator is not None:
         actuator.saturated = bool(status[STATUS.saturated])
     if plan.yielding is not None:
@@ -639,6 +729,53 @@ def run_compiled(
     return True
 
 
+def _car(veh: Vehicle | SingleTrackVehicle) -> tuple[np.ndarray, np.ndarray]:
+    """The car's :data:`CAR` vector and its state (x, y, psi, beta, r, V, then the single-track
+    car's lagged slip angles; 0 for the linear car's)."""
+    vp = veh.params
+    car, vs = np.zeros(CAR.size), np.zeros(8)
+    car[CAR.inv_ratio] = 1.0 / vp.steering_ratio
+    car[CAR.max_drive], car[CAR.max_brake] = vp.max_drive_accel_mps2, vp.max_brake_accel_mps2
+    car[CAR.mass] = vp.mass_kg
+    if isinstance(veh, Vehicle):
+        car[CAR.span("p")] = veh.kernel_parameters
+        car[CAR.lam_per_v] = veh.rk4_bound_per_speed
+        vs[:6] = veh.state
+    else:
+        car[CAR.model] = 1.0
+        car[CAR.span("st_p")] = veh.kernel_parameters
+        tp, kind = veh.tyre
+        car[CAR.span("st_tp")], car[CAR.tyre_kind] = tp, kind
+        car[CAR.lam_per_v], car[CAR.inv_sigma] = veh.substep_rates_per_speed
+        car[CAR.drive_front], car[CAR.brake_front] = vp.drive_front_share, vp.brake_front_share
+        vs[:] = veh.full_state
+    return car, vs
+
+
+def _car_pedal_and_peaks(veh: Vehicle | SingleTrackVehicle) -> tuple[float, tuple[float, float]]:
+    """The single-track car's pedal of its last step [%] and its two lateral-acceleration peaks
+    [m/s^2] (0 for the linear car, which has neither)."""
+    if isinstance(veh, Vehicle):
+        return 0.0, (0.0, 0.0)
+    peaks = veh.peak_lateral_acceleration_mps2, veh.peak_tyre_lateral_acceleration_mps2
+    return veh.last_pedal_pct, peaks
+
+
+def _set_car(
+    veh: Vehicle | SingleTrackVehicle,
+    vs: np.ndarray,
+    t_s: float,
+    pedal: float,
+    peaks: tuple[float, float],
+) -> None:
+    """Leave the car in the state ``vs`` (:func:`_car`'s order) at ``t_s`` [s], with the
+    single-track car's last pedal [%] and peaks [m/s^2]."""
+    if isinstance(veh, Vehicle):
+        veh.set_state(vs[:6], t_s=t_s)
+    else:
+        veh.restore(tuple(vs.tolist()), t_s=t_s, pedal_pct=pedal, peaks=peaks)
+
+
 def _dummy_run() -> None:
     """Compile :func:`_run` on a tiny problem (the types every real call has)."""
     # Only the types matter: a loop of zero steps compiles the same function.
@@ -648,7 +785,7 @@ def _dummy_run() -> None:
         0.005, 4, 0, 0.0, f64((1, 5)),
         f64(REASON.size), new_delay(0.02, 0.4), new_delay(0.02, 0.2), False,
         f64(REASON.size), new_delay(0.02, 0.4), new_delay(0.02, 0.2),
-        f64(ASSIST.size), f64(CABIN.size), f64(6), f64(6), f64(STEERING.size), f64(6),
+        f64(ASSIST.size), f64(CABIN.size), f64(6), f64(6), f64(STEERING.size), f64(8),
         f64(CAR.size),
         f64(10), f64(nv), f64(nv), f64(PAR.size), f64((200, 4, nv - 1)), f64(WORK.size),
         np.asfortranarray(f64((nv, nv))), f64(nv), np.asfortranarray(f64((6, nv))),
