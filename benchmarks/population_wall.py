@@ -34,7 +34,11 @@ import os, sys, time
 os.environ["HUMADS_PIN_CACHE_DIR"] = "off"
 from humads_pin.scenario.scenario import load_scenario
 from humads_pin.scenario.sweep_spec import build_scenario
-from humads_pin.sim.models import Models, warm_up_compiled
+from humads_pin.sim.models import Models
+try:  # where it lives since the loop compiled end to end; older checkouts: sim.models
+    from humads_pin.sim.loop import warm_up_compiled
+except ImportError:
+    from humads_pin.sim.models import warm_up_compiled
 warm_up_compiled(verbose=False)
 base = load_scenario(None)
 Models(base)

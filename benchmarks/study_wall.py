@@ -24,7 +24,8 @@ def main() -> None:
     header("9-run overtaking study, simulation and metrics, no files")
     from humads_pin.experiments.study import plan_runs, run_study
     from humads_pin.scenario.scenario import load_scenario
-    from humads_pin.sim.models import Models, warm_up_compiled
+    from humads_pin.sim.loop import warm_up_compiled
+    from humads_pin.sim.models import Models
 
     sc = load_scenario()
     warm_up_compiled(verbose=False)

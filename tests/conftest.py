@@ -28,7 +28,7 @@ _WARM_UP_GROUPS = (
     """
 from humads_pin.blocks.compiled import warm_up as core
 from humads_pin.blocks.vehicles import warm_up as vehicles
-from humads_pin.sim.models import warm_up_compiled
+from humads_pin.sim.loop import warm_up_compiled
 
 vehicles()
 core(verbose=False)

@@ -29,7 +29,8 @@ from humads_pin.experiments.run import (  # noqa: F401  (the study's names, re-e
 )
 from humads_pin.scenario.conditions import CONDITIONS, STUDY_CONDITIONS, plan_runs
 from humads_pin.scenario.scenario import Scenario, load_scenario
-from humads_pin.sim.models import Models, warm_up_compiled
+from humads_pin.sim.loop import warm_up_compiled
+from humads_pin.sim.models import Models
 from humads_pin.sim.result import RunResult, check_run_memory
 from humads_pin.store.outdir import output_folder
 from humads_pin.store.study import STUDY_FILE, write_study

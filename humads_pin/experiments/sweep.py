@@ -39,7 +39,8 @@ from humads_pin.experiments.pool import Finished, end_dask_threads, map_runs, on
 from humads_pin.experiments.run import cached_keys, models_for, run_one, score_of
 from humads_pin.scenario.scenario import Scenario
 from humads_pin.scenario.sweep_spec import RunSpec, base_scenario, load_sweep_spec, plan
-from humads_pin.sim.models import Models, warm_up_compiled
+from humads_pin.sim.loop import warm_up_compiled
+from humads_pin.sim.models import Models
 from humads_pin.sim.result import check_run_memory
 from humads_pin.store.outdir import output_folder
 from humads_pin.store.sensitivity import SWEEP_SENSITIVITY_CSV, write_sensitivity_csv

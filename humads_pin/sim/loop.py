@@ -34,11 +34,15 @@ import time
 import numpy as np
 
 from humads_pin.blocks.arm import output_columns
+from humads_pin.blocks.compiled import warm_up as warm_up_core
 from humads_pin.blocks.controller import DriverGains
+from humads_pin.blocks.vehicles import warm_up as warm_up_vehicle
+from humads_pin.kernels.ik import warm_up as warm_up_ik
 from humads_pin.scenario.conditions import HANDS_OFF_MODE, Condition
 from humads_pin.scenario.scenario import Scenario
 from humads_pin.sim.builder import Blocks, build
 from humads_pin.sim.compiled_loop import CompiledPlan, compiled_plan, run_compiled
+from humads_pin.sim.compiled_loop import warm_up as warm_up_loop
 from humads_pin.sim.diagram import (
     OUTER,
     PHYSICS,
@@ -51,7 +55,7 @@ from humads_pin.sim.models import Models
 from humads_pin.sim.provenance import implementations, plugin_files
 from humads_pin.sim.result import RunResult
 
-__all__ = ["OuterLoop", "run_blocks", "run_result", "simulate"]
+__all__ = ["OuterLoop", "run_blocks", "run_result", "simulate", "warm_up_compiled"]
 
 #: Physics-rate signals the loop itself logs, one column each: every logged physics-rate
 #: signal of the diagram but the arm engine's outputs, the joint angles and the clock.
@@ -62,6 +66,18 @@ LOOP_SIGNALS: tuple[str, ...] = tuple(
 )
 #: The column sensor's column in the arm engine's outputs.
 _SENSOR_COL = output_columns()["sensor_torque"].start
+
+
+def warm_up_compiled(verbose: bool = True) -> None:
+    """Compile (or load from numba's on-disk cache) every compiled part of the loop, the
+    arm-wheel core, the posture table's IK, the vehicle models' RK4 and the loop compiled end
+    to end (sim/compiled_loop.py), once per process: call it before progress output and before
+    forking workers, which then inherit the compiled code. Prints one line to stderr
+    (``verbose``) only when the cache is cold."""
+    warm_up_vehicle()
+    warm_up_ik()
+    warm_up_core(verbose=verbose)
+    warm_up_loop(verbose=verbose)
 
 
 def simulate(

@@ -10,16 +10,13 @@ import numpy as np
 import pinocchio as pin
 
 from humads_pin.blocks.cabin import CabinLoads
-from humads_pin.blocks.compiled import warm_up
 from humads_pin.blocks.planner import PostureTable
 from humads_pin.blocks.plant import ArmWheelPlant, driver_model, driver_urdf_xml
-from humads_pin.blocks.vehicles import warm_up as warm_up_vehicle
 from humads_pin.core.errors import InputError
 from humads_pin.core.files import to_jsonable
-from humads_pin.kernels.ik import warm_up as warm_up_ik
 from humads_pin.scenario.scenario import Scenario
 
-__all__ = ["Models", "nominal_torque", "warm_up_compiled"]
+__all__ = ["Models", "nominal_torque"]
 
 
 #: ``Models.cache_key`` of the scenario parts last asked about, by the parts' ids (the parts
@@ -71,16 +68,6 @@ class Models:
         if self._cabin_twin is None:
             self._cabin_twin = CabinLoads.twin(xml)
         return CabinLoads(xml, self.model, self._cabin_twin)
-
-
-def warm_up_compiled(verbose: bool = True) -> None:
-    """Compile (or load from numba's on-disk cache) every compiled part of the loop, the
-    arm-wheel core, the posture table's IK and the vehicle models' RK4, once per process: call it
-    before progress output and before forking workers, which then inherit the compiled code.
-    Prints one line to stderr (``verbose``) only when the cache is cold."""
-    warm_up_vehicle()
-    warm_up_ik()
-    warm_up(verbose=verbose)
 
 
 def nominal_torque(plant: ArmWheelPlant, table: PostureTable) -> np.ndarray:
