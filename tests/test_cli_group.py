@@ -66,11 +66,17 @@ def test_subcommand_help(cmd, fragments):
 
 
 def test_report_redraws_a_study_without_simulating(tmp_path):
+    # 4 s into the left lane change (it starts at 17 s of the reference) instead of the whole
+    # 22 s: redrawing needs a study with signals in every figure, not the whole manoeuvre.
+    short = tmp_path / "short.toml"
+    short.write_text("[timing]\nsim_start_s = 17.0\nsettle_s = 0.5\nanalysis_s = 3.5\n")
     res = _run(
         "--condition",
         "no_conflict",
         "--mode",
         "relaxed",
+        "--scenario",
+        str(short),
         "--out",
         str(tmp_path),
         module="humads_pin.overtake",

@@ -130,7 +130,10 @@ def test_bad_population_specs(tmp_path, kw, fragment):
 def test_population_runs_resumes_and_writes_bands(tmp_path, scheduler):
     from humads_pin.store.sweep import PARTS_DIR
 
-    p = _spec(tmp_path, n=4, method="lhs")
+    # 3.5 s simulated (the overtake's first 3 s analysed) instead of 22: resuming and the bands
+    # need runs, not the whole manoeuvre.
+    (tmp_path / "short.toml").write_text("[timing]\nsettle_s = 0.5\nanalysis_s = 3.0\n")
+    p = _spec(tmp_path, n=4, method="lhs", top='scenario = "short.toml"')
     out = tmp_path / "out"
     first = run_population(p, out, scheduler=scheduler, max_runs=2, progress=False)
     assert first.n_run == 2 and first.n_not_ok == 2
