@@ -8,7 +8,12 @@ the others) and the load average before and after.
   process, posture cache off: seconds per body;
 - ``cold``: ``humads population scenarios/population_example.toml`` into a new folder with a new
   (empty) posture cache, the whole command;
-- ``resume``: the same command again into that finished folder (nothing to do).
+- ``resume``: the same command again into that finished folder (nothing to do);
+- ``components``: the population in one process (its forked children's work done here, so
+  that every part is timed), new posture cache: CPU seconds per run of each component, the
+  start-up (imports, spec, plan, compiled code), the per-body models (URDF, Pinocchio model,
+  posture table), the per-run build, the loop, metrics, the part files, and the end (the
+  combined files, the population's tables and figure, the manifest).
 
 python benchmarks/population_wall.py [--repeats N] [--baseline DIR] [--spec SPEC.toml]
 """
@@ -54,6 +59,51 @@ for st, m, sex in bodies:
     cpus.append(time.process_time() - c)
 print(sorted(walls)[len(walls) // 2], sorted(cpus)[len(cpus) // 2])
 """
+
+#: The population in one process, each component's CPU time summed (``time.process_time``
+#: around the functions both old and new code have); prints one JSON line of seconds.
+COMPONENTS = """
+import json, os, shutil, sys, tempfile, time
+c0 = time.process_time()
+tmp = tempfile.mkdtemp()
+os.environ["HUMADS_PIN_CACHE_DIR"] = tmp + "/cache"
+acc = {}
+def wrap(mod, name, label):
+    f = getattr(mod, name)
+    def w(*a, **k):
+        c = time.process_time()
+        try:
+            return f(*a, **k)
+        finally:
+            acc[label] = acc.get(label, 0.0) + time.process_time() - c
+    setattr(mod, name, w)
+import humads_pin.experiments.population as pop
+import humads_pin.experiments.run as run
+import humads_pin.experiments.sweep as sw
+import humads_pin.sim.loop as loop
+acc["imports"] = time.process_time() - c0
+forked = sw.map_runs
+sw.map_runs = lambda *a, **k: forked(*a, **{**k, "where": "here"})
+wrap(pop, "load_population_spec", "spec"); wrap(pop, "plan_population", "plan")
+wrap(sw, "warm_up_compiled", "compiled code"); wrap(run, "models_for", "models")
+wrap(loop, "build", "build"); wrap(loop, "run_blocks", "loop"); wrap(run, "finish_run", "metrics")
+wrap(sw, "run_record", "run (all)"); wrap(sw, "write_part", "part files")
+wrap(sw, "read_records", "read parts"); wrap(pop, "read_records", "read parts (population)")
+wrap(sw, "rebuild_combined", "sweep.h5"); wrap(sw, "write_csv", "sweep.csv")
+wrap(pop, "write_population_outputs", "tables, figure"); wrap(pop, "write_manifest", "manifest")
+res = pop.run_population(sys.argv[1], tmp + "/out", progress=False)
+acc["total"] = time.process_time() - c0
+acc["children (figure)"] = sum(os.times()[2:4])
+acc["runs"] = res.n_run
+shutil.rmtree(tmp)
+print(json.dumps(acc))
+"""
+
+
+def components(src: Path, spec: str) -> dict[str, float]:
+    """CPU seconds of each component of the population in one process (COMPONENTS)."""
+    _, _, out = command(src, [sys.executable, "-c", COMPONENTS, spec], {})
+    return json.loads(out.splitlines()[-1])
 
 
 def _children_cpu() -> float:
@@ -112,7 +162,11 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--baseline", type=Path, default=None, help="checkout to compare with")
     ap.add_argument("--spec", default="scenarios/population_example.toml")
-    ap.add_argument("--what", default="setup,cold,resume", help="comma-separated measurements")
+    ap.add_argument(
+        "--what",
+        default="setup,cold,resume",
+        help="comma-separated measurements: setup, cold, resume, components",
+    )
     ap.add_argument(
         "--resume-dir",
         type=Path,
@@ -130,6 +184,7 @@ def main() -> None:
     res: dict[str, dict[str, list[tuple[float, float]]]] = {
         k: {"setup": [], "cold": [], "resume": []} for k in variants
     }
+    parts: dict[str, list[dict[str, float]]] = {k: [] for k in variants}
     with tempfile.TemporaryDirectory() as tmp:
         copies = {}
         if args.resume_dir is not None:
@@ -147,6 +202,9 @@ def main() -> None:
                     got.update(cold_and_resume(src, args.spec))
                 elif "resume" in what and name in copies:
                     got["resume"] = resume_only(src, args.spec, copies[name])
+                if "components" in what:
+                    parts[name].append(components(src, args.spec))
+                    print(f"# {i} {name} components {json.dumps(parts[name][-1])}", flush=True)
                 for k, v in got.items():
                     res[name][k].append(v)
                     print(f"# {i} {name} {k} wall {v[0]:.3f} s CPU {v[1]:.3f} s", flush=True)
@@ -165,6 +223,16 @@ def main() -> None:
                     f"old/new {w:7s} wall {_stats([o[0] / n[0] for o, n in pairs])}; "
                     f"CPU {_stats([o[1] / n[1] for o, n in pairs])}"
                 )
+    if any(parts.values()):
+        print("CPU per run by component [ms], median [range] (one process, new posture cache):")
+        keys = list(dict.fromkeys(k for rows in parts.values() for r in rows for k in r))
+        keys.remove("runs")
+        for k in keys:
+            cells = []
+            for name, rows in parts.items():
+                xs = [1e3 * r.get(k, 0.0) / r["runs"] for r in rows]
+                cells.append(f"{name} {_stats(xs)}" if xs else f"{name} -")
+            print(f"  {k:24s} " + "; ".join(cells))
     print(f"# load average after: {os.getloadavg()}")
 
 
