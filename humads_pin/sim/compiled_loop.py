@@ -28,12 +28,16 @@ every block of the run is one it knows (:func:`compiled_plan` says which and why
   (kernels/single_track.py: its sub-stepped RK4, its lateral acceleration with the pedal of
   its last step, its front force for the EPS, as blocks/single_track.py has them).
 
-Anything else (a road, a gust, a plug-in law or assist, cabin loads on the single-track car,
-the reference engine, a step-wise session, hands off) runs in ``OuterLoop``: Python is then
-called for those blocks only where they are. The logs have the same layout either way (the
-loop allocates them), and ``tests/test_compiled_loop.py`` checks every signal of every
-condition against ``OuterLoop`` on the compiled engine (1e-9; they differ only by the
-rigid-body terms' rounding) and on the reference engine.
+Anything else (a road, a gust, a plug-in law or assist, the two-point or MacAdam's steering law,
+cabin loads on the single-track car, the reference engine, a step-wise session, hands off) runs
+in ``OuterLoop``: Python is then called for those blocks only where they are. The two-point law
+(blocks/driver/laws.py ``TwoPointLaw``) stays there because its near point is the reference at t
++ D / V, a time off the outer grid that depends on the car's speed V, so it cannot be sampled
+before the run (its far point, at t + T_f while T_f V is beyond the near distance, could);
+compiling it would take the reference's cubic spline evaluated inside the run. The logs have the
+same layout either way (the loop allocates them), and ``tests/test_compiled_loop.py`` checks
+every signal of every condition against ``OuterLoop`` on the compiled engine (1e-9; they differ
+only by the rigid-body terms' rounding) and on the reference engine.
 
 Errors: the compiled run stops at the first failure (a reasoning output or a vehicle input not
 finite, the vehicle's RK4 limit or speed floor, the planner leaving its table, a singular step,
@@ -584,7 +588,12 @@ def compiled_plan(b: Blocks) -> CompiledPlan | str:
     rs = b.reasoning
     driver = rs.driver.straight_road_spec()
     if driver is None:
-        return "the driver's steering law is not the paper's eq. 2 on the straight road"
+        return (
+            "the driver's steering law is not the paper's eq. 2 on the straight road (a road, a "
+            "plug-in, MacAdam's preview, or the two-point law, whose near point samples the "
+            "reference at t + D / V: a time off the outer grid that depends on the car's speed, "
+            "which only OuterLoop's reference block evaluates)"
+        )
     ads_block = b.ads
     own = rs.ads is not rs.driver
     yielding: YieldingAds | None = None

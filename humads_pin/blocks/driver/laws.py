@@ -62,6 +62,11 @@ class TwoPointLaw:
     The integral term drives theta_n to zero, so on a steady curve the car settles with the near
     point dead ahead, whatever steering that needs (tested against the steady-state steering).
 
+    On the straight road the near point is the reference at t + D_n / V (blocks/road_frame.py
+    ``StraightRoadFrame.desired_point``), a time that depends on the car's speed: the closed
+    loop compiled end to end (sim/compiled_loop.py) cannot sample it before the run, so a run
+    with this law goes block by block.
+
     Args:
         near_distance_m: distance of the near point ahead [m].
         far_time_s: time headway of the far point [s].
