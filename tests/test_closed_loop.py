@@ -72,3 +72,38 @@ def test_ads_off_logs_no_ads_reference(study):
     s = study[("mc", "tense")].signals
     assert np.isnan(s["steering_ref_ads"]).all()
     assert (s["ads_torque"] == 0).all()
+
+
+def test_wall_time_leaves_out_compiling_the_loop(default_scenario, monkeypatch):
+    """A run's ``wall_time_s`` (and its real-time factor) is the loop's, not numba's first
+    compile of it (a cold cache made a 0.05 s run report 74 s, 0.3x real time)."""
+    import dataclasses
+    import time
+
+    from humads_pin.sim import compiled_loop
+    from humads_pin.sim import loop as loop_module
+
+    clock = [0.0]
+
+    class _Time:
+        @staticmethod
+        def perf_counter() -> float:
+            return time.perf_counter() + clock[0]
+
+    real_dummy = compiled_loop._dummy_run
+
+    def slow_compile() -> None:  # a compile that "takes" 1000 s of the loop's clock
+        real_dummy()
+        clock[0] += 1000.0
+
+    monkeypatch.setattr(loop_module, "time", _Time)
+    monkeypatch.setattr(compiled_loop, "_WARM", False)
+    monkeypatch.setattr(compiled_loop, "_dummy_run", slow_compile)
+    sc = dataclasses.replace(
+        default_scenario,
+        timing=dataclasses.replace(default_scenario.timing, settle_s=0.05, analysis_s=0.1),
+    )
+    r = simulate(sc, CONDITIONS["conflict1"], TENSE)
+    assert "compiled end to end" in r.blocks["loop"]
+    assert clock[0] == 1000.0  # the compile ran
+    assert r.wall_time_s < 1000.0

@@ -127,6 +127,8 @@ def run_blocks(b: Blocks) -> tuple[dict[str, np.ndarray], float]:
     wall time [s]."""
     loop = OuterLoop(b)
     plan = compiled_plan(b)
+    if not isinstance(plan, str):
+        warm_up_loop()  # numba's first compile of the loop is not the run's wall time
     wall0 = time.perf_counter()
     # The whole run in one compiled call when every block is a built-in it has; else (or to
     # reproduce a failure with the blocks' own message) the blocks one by one.
