@@ -429,6 +429,17 @@ CASES = [
         "body.male.stature_m: body.stature_m=2.5 is invalid: allowed range is [1.4, 2.1] m",
     ),
     (
+        # Ran until the first outer step, then failed with a bare AssertionError (exit 3).
+        "scenario-cabin-loads-on-the-single-track-car",
+        {
+            "s.toml": '[vehicle]\nparams = "bmw_320i"\nmodel = "single_track"\n'
+            "[cabin]\ninertial_loads = true\n"
+        },
+        ["humads_pin.cli", "run", "s.toml", "--condition", "mc"],
+        "cabin.inertial_loads=true is invalid with vehicle.model='single_track': allowed: "
+        "vehicle.model='linear' or cabin.inertial_loads=false",
+    ),
+    (
         "scenario-body-sex",
         {"s.toml": '[body]\nsex = "other"\n'},
         [*OVERTAKE, "--scenario", "s.toml"],

@@ -187,7 +187,13 @@ class CabinBlock:
     ) -> CabinMotion:
         """The cabin's motion from the car's state and the inputs it holds over its next step
         (wheel angle [rad], pedal [%], external lateral force [N] and yaw moment [N m])."""
-        # The builder refuses cabin loads with an external vehicle (build_cabin).
+        # The builder refuses cabin loads with an external vehicle (build_cabin); the cabin's
+        # motion is the bicycle model's (motion_from_vehicle reads its rates).
+        if isinstance(vehicle, SingleTrackVehicle):
+            raise InputError(
+                "cabin.inertial_loads=true is invalid with vehicle.model='single_track': "
+                "allowed: vehicle.model='linear' or cabin.inertial_loads=false"
+            )
         assert isinstance(vehicle, Vehicle)
         return motion_from_vehicle(
             vehicle, delta_rad, pedal_pct, self.params, lateral_force_n=f_n, yaw_moment_nm=m_nm
