@@ -440,6 +440,21 @@ CASES = [
         "vehicle.model='linear' or cabin.inertial_loads=false",
     ),
     (
+        # Every run failed, and was recorded as failed, the population's tables written.
+        "population-cabin-loads-on-the-single-track-car",
+        {
+            "s.toml": '[vehicle]\nparams = "bmw_320i"\nmodel = "single_track"\n'
+            "[cabin]\ninertial_loads = true\n",
+            "p.toml": 'scenario = "s.toml"\nconditions = ["mc"]\n[sample]\nn = 2\n'
+            '[body.male]\nstature_m = { dist = "normal", mean = 1.7, sd = 0.1 }\n'
+            'mass_kg = { dist = "normal", mean = 70, sd = 10 }\n'
+            '[body.female]\nstature_m = { dist = "normal", mean = 1.6, sd = 0.1 }\n'
+            'mass_kg = { dist = "normal", mean = 60, sd = 10 }\n',
+        },
+        ["humads_pin.cli", "population", "p.toml"],
+        "s.toml: cabin.inertial_loads=true is invalid with vehicle.model='single_track'",
+    ),
+    (
         "scenario-body-sex",
         {"s.toml": '[body]\nsex = "other"\n'},
         [*OVERTAKE, "--scenario", "s.toml"],

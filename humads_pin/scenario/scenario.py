@@ -344,4 +344,13 @@ def load_scenario(path_or_name: str | Path | None = None) -> Scenario:
         ads=dataclasses.replace(sc.ads, controller=absolute_spec(sc.ads.controller, p.parent)),
         driver=dataclasses.replace(sc.driver, steering=absolute_spec(sc.driver.steering, p.parent)),
     )
+    # The cabin's motion is the bicycle model's (blocks/cabin.py motion_from_vehicle reads its
+    # rates): refused here, before any run (the builder's block refuses it too, at its first
+    # outer step, for a scenario made in Python).
+    if sc.cabin.inertial_loads and sc.vehicle.model != "linear":
+        raise InputError(
+            f"{p}: cabin.inertial_loads=true is invalid with vehicle.model="
+            f"{quote(sc.vehicle.model)}: allowed: vehicle.model='linear' or "
+            "cabin.inertial_loads=false"
+        )
     return dataclasses.replace(sc, source=str(p))
