@@ -199,11 +199,24 @@ def test_yielding_assist_and_a_delay_off_the_grid(default_scenario, models, monk
     assert np.abs(fast.signals["ads_torque"]).min() < 0.5 < np.abs(fast.signals["ads_torque"]).max()
 
 
-def test_the_final_states_are_left_as_the_block_loop_leaves_them(default_scenario, models):
-    gains = default_scenario.modes["tense"]
+@pytest.mark.parametrize("eps_and_cabin", [False, True])
+def test_the_final_states_are_left_as_the_block_loop_leaves_them(
+    default_scenario, models, eps_and_cabin
+):
+    """The plant (with the EPS's lower column and the last step's cabin force), the car's
+    state and clock and the actuator's flag, as after the block-by-block run."""
+    sc = default_scenario
+    if eps_and_cabin:
+        sc = dataclasses.replace(
+            sc,
+            steering=dataclasses.replace(sc.steering, model="eps"),
+            cabin=dataclasses.replace(sc.cabin, inertial_loads=True),
+        )
+        models = Models(sc)
+    gains = sc.modes["tense"]
     ends = []
     for compiled in (True, False):
-        b = build(default_scenario, CONDITIONS["conflict1"], gains, models)
+        b = build(sc, CONDITIONS["conflict1"], gains, models)
         lp = loop.OuterLoop(b)
         plan = compiled_loop.compiled_plan(b)
         assert not isinstance(plan, str)
@@ -214,11 +227,15 @@ def test_the_final_states_are_left_as_the_block_loop_leaves_them(default_scenari
                 lp.begin(j)
                 lp.advance(j)
         p = b.arm.plant
-        ends.append((p.q.copy(), p.v.copy(), p.t_s, p.step_count, b.vehicle.state, b.vehicle.t_s,
-                     b.ads.actuator.saturated))  # fmt: skip
-    (q1, v1, t1, n1, s1, vt1, sat1), (q2, v2, t2, n2, s2, vt2, sat2) = ends
+        car, sat = (b.vehicle.state, b.vehicle.t_s), b.ads.actuator.saturated
+        ends.append((p.q.copy(), p.v.copy(), p.steer.copy(), p.cabin_gen_force.copy(), p.t_s,
+                     p.step_count, *car, sat))  # fmt: skip
+    (q1, v1, st1, f1, t1, n1, s1, vt1, sat1), (q2, v2, st2, f2, t2, n2, s2, vt2, sat2) = ends
     np.testing.assert_allclose(q1, q2, atol=TOL)
     np.testing.assert_allclose(v1, v2, atol=TOL)
+    np.testing.assert_allclose(st1, st2, atol=TOL * max(1.0, float(np.abs(st2).max())))
+    np.testing.assert_allclose(f1, f2, atol=TOL * max(1.0, float(np.abs(f2).max())))
+    assert (np.abs(st1).max() > 0.0) == eps_and_cabin == (np.abs(f1).max() > 0.0)
     np.testing.assert_allclose(s1, s2, atol=TOL, rtol=TOL)
     assert (t1, n1, vt1, sat1) == (t2, n2, vt2, sat2)
 
