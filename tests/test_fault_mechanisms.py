@@ -112,6 +112,23 @@ def test_a_diverging_run_is_one_line_without_numpy_warnings_or_reprs(tmp_path, m
     assert code == 3 and "np." not in _one_line(err), err
 
 
+def test_a_car_braking_to_a_crawl_names_the_scenario_keys_of_its_step(default_scenario):
+    """The linear car's RK4 bound in a run names the keys that set the car's step: it said
+    "dt_s=0.02 is too large" of a scenario whose simulation.dt_s is 0.005 (the car steps at
+    simulation.dt_s x outer_every)."""
+    from humads_pin.experiments.run import run_one
+
+    sc = default_scenario
+    ref = dataclasses.replace(
+        sc.reference, final_speed_mps=0.01, speed_rise_start_s=13.5, speed_rise_duration_s=0.2
+    )
+    timing = dataclasses.replace(sc.timing, settle_s=0.05, analysis_s=3.0)
+    with pytest.raises(SimulationError) as e:
+        run_one(dataclasses.replace(sc, reference=ref, timing=timing), "mc", "tense")
+    line = str(e.value)
+    assert "too large for RK4" in line and "simulation.dt_s x simulation.outer_every" in line
+
+
 def test_numpy_reprs_in_any_error_show_plainly():
     import numpy as np
 

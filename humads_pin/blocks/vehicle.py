@@ -624,8 +624,10 @@ class Vehicle:
         v = self._v
         if dt_s * self._lam_per_v > RK4_STABILITY_LIMIT * v:
             raise SimulationError(
-                f"at t={self.t_s:.6g} s: dt_s={dt_s!r} is too large for RK4 at V={v:.3g} m/s; "
-                f"allowed dt_s <= {RK4_STABILITY_LIMIT * v / self._lam_per_v:.3g} s"
+                f"at t={self.t_s:.6g} s: the car's step dt_s={dt_s!r} s (in a run "
+                f"simulation.dt_s x simulation.outer_every) is too large for RK4 at "
+                f"V={v:.3g} m/s; allowed at this speed: a step <= "
+                f"{RK4_STABILITY_LIMIT * v / self._lam_per_v:.3g} s"
             )
         delta_f = delta_sw_rad * self._inv_ratio
         f_pedal = pedal_force_n(self.params, pedal_pct)
