@@ -23,6 +23,7 @@ from humads_pin.experiments.population import (
     sample_drivers,
     scenario_values,
 )
+from humads_pin.scenario.sweep_spec import canonical_hash, run_identity
 
 BODY = """
 [body.male]
@@ -157,6 +158,11 @@ def test_bundled_example_plans_100_runs_and_gains_can_be_sampled(tmp_path, defau
     runs = plan_population(spec, default_scenario)
     assert spec.sample.n == 50 and len(runs) == 100
     assert all(r.scenario is not None for r in runs)
+    # The planner converts each driver's scenario once for both conditions: the ids are those
+    # of run_identity converting each run's scenario itself.
+    assert [r.run_id for r in runs] == [
+        canonical_hash(run_identity(r.scenario, r.condition, r.mode)) for r in runs
+    ]
     extra = '[parameters]\n"modes.tense.kp_per_s2" = { dist = "uniform", low = 150, high = 300 }\n'
     spec = load_population_spec(_spec(tmp_path, n=3, extra=extra))
     for r in plan_population(spec, default_scenario):

@@ -62,7 +62,11 @@ def test_grid_product_ids_and_hands_off(tmp_path):
     assert sorted({r.value_dict["ads.torque_limit_nm"] for r in runs}) == [2.0, 4.0, 6.0, 8.0]
     r = runs[0]
     assert r.scenario.ads.gain_nm_per_rad == 36.0 and r.scenario.timing.analysis_s == 1.0
-    assert r.run_id == canonical_hash(run_identity(r.scenario, r.condition, r.mode))
+    # Ids as run_identity computes them converting each run's scenario itself (the planner
+    # converts a point's scenario once for its three runs).
+    assert [x.run_id for x in runs] == [
+        canonical_hash(run_identity(x.scenario, x.condition, x.mode)) for x in runs
+    ]
     assert [x.run_id for x in _plan(p)[1]] == [x.run_id for x in runs]  # stable
     assert len({x.run_id for x in runs}) == len(runs)
 
@@ -110,6 +114,9 @@ def test_invalid_combination_is_a_failed_run_not_a_spec_error(tmp_path, monkeypa
     bad = [r for r in runs if r.scenario is None]
     assert len(runs) == 4 and len(bad) == 1
     assert bad[0].error == "InputError: gain 2 with limit 9 is not allowed"
+    base = ss.base_scenario(load_sweep_spec(tmp_path / "spec.toml"))
+    old_id = {"base": run_identity(base, "mc", "relaxed"), "values": bad[0].value_dict}
+    assert bad[0].run_id == canonical_hash(old_id)
 
 
 def test_worker_reuses_models_and_reports_failures_as_data(tmp_path):

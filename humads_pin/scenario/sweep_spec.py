@@ -502,9 +502,25 @@ def _sha256_file(path: str) -> str:
         return "unreadable"
 
 
-def run_identity(scenario: Scenario, condition: str, mode: str) -> dict[str, Any]:
-    """The full parameter set of a run, as hashed: scenario, condition, mode and its gains."""
-    sc = {k: v for k, v in to_jsonable(scenario).items() if k not in LABEL_FIELDS}
+def run_identity(
+    scenario: Scenario, condition: str, mode: str, scenario_json: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """The full parameter set of a run, as hashed: scenario, condition, mode and its gains.
+
+    Args:
+        scenario: The run's scenario.
+        condition: The run's condition name.
+        mode: The run's impedance mode name.
+        scenario_json: ``to_jsonable(scenario)`` if the caller has it (read, never changed):
+            a point's runs share one scenario, and converting it is most of planning's time
+            (~0.4 ms a conversion, 10,000 runs plan in seconds).
+
+    Returns:
+        The plain-JSON identity :func:`canonical_hash` hashes into the run id.
+    """
+    if scenario_json is None:
+        scenario_json = to_jsonable(scenario)
+    sc = {k: v for k, v in scenario_json.items() if k not in LABEL_FIELDS}
     driver = sc.get("driver")
     if isinstance(driver, dict) and driver.get("steering") == "paper" and not driver.get("params"):
         # The default law adds nothing: runs of sweeps made before steering laws keep their ids.
@@ -513,7 +529,7 @@ def run_identity(scenario: Scenario, condition: str, mode: str) -> dict[str, Any
         "scenario": sc,
         "condition": condition,
         "mode": mode,
-        "gains": to_jsonable(scenario.modes.get(mode)),
+        "gains": scenario_json["modes"].get(mode),  # = to_jsonable(scenario.modes.get(mode))
     }
     if scenario.reference_csv:
         ident["reference_csv_sha256"] = _sha256_file(scenario.reference_csv)
@@ -626,6 +642,37 @@ def plan(spec: SweepSpec, base: Scenario) -> list[RunSpec]:
     return list(runs.values())
 
 
+#: The last base scenario converted and its JSON (held, so that its id stays its own).
+_base_json: list[Any] = [None, None]
+
+
+def _jsonable_from(obj: Any, ref: Any, ref_json: Any = None) -> Any:
+    """``to_jsonable(obj)`` reusing the conversion of ``ref`` (a base scenario) for every part
+    ``obj`` shares with it: build_scenario replaces only the varied fields' dataclasses, so a
+    point's scenario shares most of them with its base, and converting whole scenarios is most
+    of planning's time. Equal to ``to_jsonable(obj)`` (tested through the run ids); the result
+    shares dictionaries with the base's, which nothing may change."""
+    if ref_json is None:
+        if _base_json[0] is not ref:
+            _base_json[:] = [ref, to_jsonable(ref)]
+        ref_json = _base_json[1]
+    if obj is ref:
+        return ref_json
+    if (
+        type(obj) is not type(ref)
+        or not dataclasses.is_dataclass(obj)
+        or isinstance(obj, type)
+        or not isinstance(ref_json, dict)
+    ):
+        return to_jsonable(obj)
+    out = {
+        f.name: _jsonable_from(getattr(obj, f.name), getattr(ref, f.name), ref_json[f.name])
+        for f in dataclasses.fields(obj)
+    }
+    tag = getattr(obj, "JSON_TYPE", None)  # as to_jsonable tags it
+    return {"type": tag, **out} if tag else out
+
+
 def add_point(
     runs: dict[str, RunSpec],
     base: Scenario,
@@ -640,12 +687,14 @@ def add_point(
         sc, err = build_scenario(base, values), ""
     except InputError as exc:
         sc, err = None, f"InputError: {' '.join(str(exc).split())}"
+    # One conversion per point, shared by its (condition, mode) runs (run_identity copies it).
+    js = _jsonable_from(sc, base) if sc is not None else _jsonable_from(base, base)
     for c, m in pairs:
         mode = m if CONDITIONS[c].driver_on_wheel else HANDS_OFF_MODE
         ident = (
-            run_identity(sc, c, mode)
+            run_identity(sc, c, mode, js)
             if sc is not None
-            else {"base": run_identity(base, c, mode), "values": dict(values)}
+            else {"base": run_identity(base, c, mode, js), "values": dict(values)}
         )
         rid = canonical_hash(ident)
         runs.setdefault(rid, RunSpec(rid, c, mode, ordered, sc, err))
