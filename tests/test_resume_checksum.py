@@ -163,19 +163,24 @@ def test_batches_keep_bodies_together_and_balance_workers(finished):
 
 
 def test_a_batch_whose_process_dies_is_rerun_one_run_per_process(finished, tmp_path, monkeypatch):
-    """A run that kills its process (a crashing plug-in) fails alone, with its line; the other
-    runs of its batch are recomputed in processes of their own and succeed."""
+    """A run that kills its process (a crashing plug-in) fails alone, with its line; the runs
+    its batch finished before keep the parts the child wrote (not run again, known to the
+    parent without reading them); the rest are recomputed in processes of their own."""
     import os
 
     import humads_pin.experiments.sweep as sw
+    from humads_pin.store.sweep import known_part
 
     spec, _ = finished
     sp = load_population_spec(spec)
     runs = plan_population(sp, load_scenario(sp.scenario_path))
     victim = runs[1].run_id
     real = sw.run_task
+    started = tmp_path / "started.txt"
 
     def crashing(run, save_signals=False):
+        with open(started, "a") as fh:  # every start, whatever process it is in
+            fh.write(run.run_id + "\n")
         if run.run_id == victim:
             os._exit(3)  # the forked child dies (the monkeypatch is inherited)
         return real(run, save_signals)
@@ -191,6 +196,9 @@ def test_a_batch_whose_process_dies_is_rerun_one_run_per_process(finished, tmp_p
         r.run_id: ("failed" if r.run_id == victim else "ok") for r in runs
     }
     assert "died" in recs[victim].error or "exit" in recs[victim].error
+    ids = started.read_text().split()
+    assert [ids.count(r.run_id) for r in runs] == [1, 2, 1]  # runs[0] kept from the batch
+    assert known_part(out, runs[0].run_id)[1] == recs[runs[0].run_id]
 
 
 def test_fast_paths_give_the_slow_paths_tables_byte_for_byte(finished, tmp_path):

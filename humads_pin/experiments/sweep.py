@@ -31,7 +31,7 @@ from typing import Any
 from humads_pin.analysis.score import score_metrics
 from humads_pin.analysis.sensitivity import sweep_sensitivity
 from humads_pin.core.config import quote
-from humads_pin.core.errors import HumadsError, InputError
+from humads_pin.core.errors import HumadsError, InputError, WriteError
 from humads_pin.core.files import to_jsonable
 from humads_pin.core.forked import can_fork, stop_signals_held
 from humads_pin.experiments.outcome import SweepOutcome
@@ -48,8 +48,11 @@ from humads_pin.store.sweep import (
     PARTS_DIR,
     PLOTS_DIR,
     RunRecord,
+    known_part,
+    part_path,
     read_records,
     rebuild_combined,
+    remember_part,
     write_csv,
     write_part,
     write_plots,
@@ -120,6 +123,28 @@ def run_batch(batch: Sequence[RunSpec], save_signals: bool = False) -> list[dict
     batched population): the runs of one body follow each other, so its models are built once
     and shared by them (experiments/run.py ``models_for``)."""
     return [run_task(r, save_signals) for r in batch]
+
+
+def run_batch_writing(
+    batch: Sequence[RunSpec], out: Path, save_signals: bool = False
+) -> list[dict[str, Any]]:
+    """:func:`run_batch` that writes each run's part file here as it finishes (the task of a
+    forked child of a batched population: the parts are written on both cores, not one by
+    one by the parent while both compute, and a child killed mid-batch keeps its finished
+    runs). A written run comes back as its status and :func:`known_part` (``"written"``),
+    for the parent to know the part without reading it; a run whose part cannot be written
+    comes back whole, and the rest of the batch does not run: the parent writes it, and
+    fails with the write's one line as it would have."""
+    got: list[dict[str, Any]] = []
+    for r in batch:
+        res = run_task(r, save_signals)
+        try:
+            write_part(out, r, res)
+        except WriteError:
+            got.append(res)
+            break
+        got.append({"status": res["status"], "written": known_part(out, r.run_id)})
+    return got
 
 
 def _task_key(run: RunSpec) -> str:
@@ -474,17 +499,38 @@ def _run_here_batched(
     failed = 0
     starts: dict[str, float] = {}
     retry: list[RunSpec] = []
+    # Runs with a part on disk before they run (a failed run run again): a part found after
+    # its batch's process died is this run's only if it was not there before.
+    stale = {r.run_id for r in runs if part_path(out, r.run_id).exists()}
 
     def done_one(f: Finished[RunSpec]) -> None:
         nonlocal failed
         failed += _record(out, bar, f, starts.get(f.task.run_id))["status"] != "ok"
 
+    def done_written(r: RunSpec, status: str, known: Any) -> None:
+        nonlocal failed
+        remember_part(out, r.run_id, known)
+        bar.update(status == "ok", f"{r.condition} {r.mode} {r.run_id[:12]}")
+        failed += status != "ok"
+
     def done_batch(f: Finished[list[RunSpec]]) -> None:
-        if f.result is None:  # its process died: each run again in a process of its own
-            retry.extend(f.task)
+        nonlocal failed
+        if f.result is None:  # its process died: keep the parts it wrote, the rest again
+            recs = read_records(out, [r for r in f.task if r.run_id not in stale])
+            for r in f.task:
+                rec = recs.get(r.run_id)
+                if rec is None:
+                    retry.append(r)  # in a process of its own
+                else:
+                    bar.update(rec.ok, f"{r.condition} {r.mode} {r.run_id[:12]}")
+                    failed += not rec.ok
             return
-        for r, res in zip(f.task, f.result, strict=True):
-            done_one(Finished(r, res))
+        for r, res in zip(f.task, f.result, strict=False):
+            if "written" in res:
+                done_written(r, res["status"], res["written"])
+            else:  # not written in the child (its write failed): its one line from here
+                done_one(Finished(r, res))
+        retry.extend(f.task[len(f.result) :])  # not run: only after a failed write
 
     groups = batches(runs, n)
     n_started = 0
@@ -499,7 +545,7 @@ def _run_here_batched(
 
     map_runs(
         groups,
-        functools.partial(run_batch, save_signals=save_signals),
+        functools.partial(run_batch_writing, out=out, save_signals=save_signals),
         done_batch,
         where="forked",
         processes=n,

@@ -282,6 +282,21 @@ def write_part(out: Path, run: RunSpec, result: Mapping[str, Any]) -> Path:
     return final
 
 
+def known_part(out: Path, run_id: str) -> tuple[str, RunRecord, tuple[tuple[str, str], ...]]:
+    """What this process knows of the part it wrote for ``run_id`` (:data:`_KNOWN`), for
+    :func:`remember_part` in another process: a forked child that writes its runs' parts
+    hands this back, so that its parent knows them without reading them."""
+    return _KNOWN[os.path.abspath(part_path(out, run_id))]
+
+
+def remember_part(
+    out: Path, run_id: str, known: tuple[str, RunRecord, tuple[tuple[str, str], ...]]
+) -> None:
+    """Know a part another process wrote (its :func:`known_part`) as if written here: it
+    still counts only while its bytes hash to the same (:func:`read_records`)."""
+    _KNOWN[os.path.abspath(part_path(out, run_id))] = known
+
+
 def read_records(out: Path, runs: Sequence[RunSpec]) -> dict[str, RunRecord]:
     """Records of the planned runs that have a readable part file. A part of a layout this
     code cannot read (a newer humads-pin's) is refused (InputError naming its version).
