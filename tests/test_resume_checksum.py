@@ -233,3 +233,30 @@ def test_fast_paths_give_the_slow_paths_tables_byte_for_byte(finished, tmp_path)
     write_population_outputs(slow, sp, runs, records)
     for name in (SUMMARY_CSV, PERCENTILES_CSV, SENSITIVITY_CSV):
         assert (slow / name).read_bytes() == (out / name).read_bytes(), name
+
+
+def test_a_part_a_batch_child_cannot_write_fails_the_population_with_its_line(
+    finished, tmp_path, monkeypatch
+):
+    """A child's part that cannot be written (a full disk) comes back to the parent, whose
+    own write of it fails with the same one line; the parts written before are kept."""
+    import humads_pin.experiments.sweep as sw
+    from humads_pin.core.errors import WriteError
+
+    spec, _ = finished
+    sp = load_population_spec(spec)
+    runs = plan_population(sp, load_scenario(sp.scenario_path))
+    real = sw.write_part
+
+    def full_after_first(out, run, result):
+        if run.run_id != runs[0].run_id:
+            raise WriteError(f"cannot write {run.run_id}.h5: No space left on device")
+        return real(out, run, result)
+
+    monkeypatch.setattr(sw, "write_part", full_after_first)
+    monkeypatch.setattr(sw, "batches", lambda rs, workers: [list(rs)])  # one batch of all
+    out = tmp_path / "out"
+    (out / PARTS_DIR).mkdir(parents=True)
+    with pytest.raises(WriteError, match=f"cannot write {runs[1].run_id}.h5: No space"):
+        sw._run_here_batched(runs, out, False, sw.Progress(len(runs), False))
+    assert list(read_records(out, runs)) == [runs[0].run_id]

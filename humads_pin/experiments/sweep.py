@@ -163,21 +163,27 @@ BATCH_MAX_RUNS = 32
 def batches(runs: Sequence[RunSpec], workers: int) -> list[list[RunSpec]]:
     """``runs`` in batches of whole bodies: the runs that share ``Models.cache_key`` stay in
     one batch (in plan order), unless a body alone has more than :data:`BATCH_MAX_RUNS`; whole
-    bodies are put together up to about four batches per worker, for balance."""
+    bodies are put together up to about four batches per worker, for balance; the last
+    ``workers`` batches' worth of runs go in batches of half that size, so that the last
+    round is shared by the workers instead of one finishing a whole batch alone."""
     by_body: dict[str, list[RunSpec]] = {}
     for r in runs:
         key = Models.cache_key(r.scenario) if r.scenario is not None else r.run_id
         by_body.setdefault(key, []).append(r)
     size = max(1, min(BATCH_MAX_RUNS, math.ceil(len(runs) / (4 * max(1, workers)))))
+    tail = max(1, workers) * size  # the runs of the last round
     out: list[list[RunSpec]] = []
     cur: list[RunSpec] = []
+    left = len(runs)
     for body in by_body.values():
         for i in range(0, len(body), BATCH_MAX_RUNS):
             part = body[i : i + BATCH_MAX_RUNS]
-            if cur and len(cur) + len(part) > size:
+            limit = size if left > tail else max(1, size // 2)
+            if cur and len(cur) + len(part) > limit:
                 out.append(cur)
                 cur = []
             cur.extend(part)
+            left -= len(part)
     if cur:
         out.append(cur)
     return out

@@ -37,7 +37,7 @@ from humads_pin.blocks.ads.actuator import SteeringActuator
 from humads_pin.blocks.ads.block import AdsBlock, NoAssist, PaperAssist, PluginAssist
 from humads_pin.blocks.ads.paper import PaperAds
 from humads_pin.blocks.ads.protocol import MAX_PREVIEW_S, SteeringAssist, reset_assist
-from humads_pin.blocks.ads.registry import make_assist
+from humads_pin.blocks.ads.registry import BUILTIN_ASSISTS, make_assist
 from humads_pin.blocks.arm import ARM_ENGINES, ArmEngine, HandsOffArm
 from humads_pin.blocks.cabin import CabinMotion, CabinParams, motion_from_vehicle
 from humads_pin.blocks.controller import DriverGains
@@ -209,8 +209,11 @@ def build_assist(scenario: Scenario) -> SteeringActuator:
         assist = make_assist(ads.controller, ads.params, scenario.base_dir)
     label = describe(ads.controller)
     # The plug-in protocol hands a user's assist the scenario: a deep copy, so whatever its
-    # reset() changes (a dict of modes, a frozen field forced) reaches no later run.
-    reset_assist(assist, copy.deepcopy(scenario), label)
+    # reset() changes (a dict of modes, a frozen field forced) reaches no later run. The
+    # built-in assists' reset() reads none of it (a user's subclass of one is a plug-in):
+    # the copy, ~1 ms, would be a tenth of a population's per-run build.
+    builtin = type(assist) in BUILTIN_ASSISTS.values()
+    reset_assist(assist, scenario if builtin else copy.deepcopy(scenario), label)
     return SteeringActuator(assist, ads.torque_limit_nm, label)
 
 
