@@ -419,7 +419,7 @@ def warm_up(verbose: bool = True) -> float:
         return 0.0
     t0 = time.perf_counter()
     if verbose and _cache_is_warm() is False:
-        print("compiling the arm-wheel core (first use only, ~5 s)...", file=sys.stderr)
+        print("compiling the arm-wheel core (first use only, ~15 s)...", file=sys.stderr)
     disp: Any = _core_step
     disp.compile(tuple(typeof(a) for a in _dummy_args()))
     # One signature only: later calls convert compatible arguments (an int torque, say)

@@ -50,12 +50,11 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, typeof
 
 from humads_pin.blocks.ads.block import NoAssist, PaperAssist, PluginAssist
 from humads_pin.blocks.ads.yielding import YieldingAds
@@ -785,12 +784,12 @@ def _set_car(
         veh.restore(tuple(vs.tolist()), t_s=t_s, pedal_pct=pedal, peaks=peaks)
 
 
-def _dummy_run() -> None:
-    """Compile :func:`_run` on a tiny problem (the types every real call has)."""
-    # Only the types matter: a loop of zero steps compiles the same function.
+def _dummy_args() -> tuple[Any, ...]:
+    """Arguments of :func:`_run` for a run of no steps, with the types every real call has
+    (compiling it for them compiles the function a real run calls)."""
     nv, nj = 9, 10
     f64 = np.zeros
-    _run(
+    return (
         0.005, 4, 0, 0.0, f64((1, 5)),
         f64(REASON.size), new_delay(0.02, 0.4), new_delay(0.02, 0.2), False,
         f64(REASON.size), new_delay(0.02, 0.4), new_delay(0.02, 0.2),
@@ -805,6 +804,24 @@ def _dummy_run() -> None:
     )  # fmt: skip
 
 
+def _dummy_run() -> None:
+    """Compile (or load) :func:`_run` by running it for no steps."""
+    _run(*_dummy_args())
+
+
+def _cache_is_warm() -> bool | None:
+    """Whether numba's on-disk cache holds :func:`_run` for these types (None: unknown)."""
+    try:
+        sig = tuple(typeof(a) for a in _dummy_args())
+        disp: Any = _run
+        cache = disp._cache
+        return bool(
+            cache._index_key(sig, disp.targetctx.codegen()) in cache._cache_file._load_index()
+        )
+    except Exception:  # numba's internals differ: say nothing rather than guess
+        return None
+
+
 _WARM = False
 
 
@@ -814,9 +831,7 @@ def warm_up(verbose: bool = True) -> None:
     global _WARM
     if _WARM:
         return
-    t0 = time.perf_counter()
+    if verbose and _cache_is_warm() is False:
+        print("compiling the closed loop (first use only, ~20 s)...", file=sys.stderr)
     _dummy_run()
-    took = time.perf_counter() - t0
-    if verbose and took > 2.0:
-        print(f"compiled the closed loop (first use only, {took:.0f} s)", file=sys.stderr)
     _WARM = True
