@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 from humads_pin.blocks.body import ELBOW_FRAMES, HAND_FRAMES, RIM_FRAMES, BodyParams
-from humads_pin.blocks.planner import MarkerIK, PlannerParams, PostureTable
+from humads_pin.blocks.planner import MarkerIK, PlannerParams, PostureTable, nominal_posture
 from humads_pin.blocks.plant import ArmWheelPlant, driver_model
 from humads_pin.kernels.ik import marker_points
 
@@ -97,3 +97,75 @@ def test_metrics_on_the_compiled_table_equal_those_on_the_pinocchio_table(defaul
     assert a.keys() == b.keys()
     for k in a:
         assert a[k] == pytest.approx(b[k], rel=1e-5, abs=1e-9), k
+
+
+def _plain_lm(q0, wheel_idx, wheel_rad, chain, n_arm, hw, ew, targets, iters=200):
+    """``kernels.ik.marker_solve`` without its shortcuts (every trial's residual and Jacobian,
+    ``J^T J`` formed at every iteration), in the kernel's summation order."""
+    from humads_pin.kernels.ik import marker_residual
+    from humads_pin.kernels.integrator import cholesky_solve
+
+    q = q0.copy()
+    q[wheel_idx] = wheel_rad
+    r, j = marker_residual(q, chain, n_arm, hw, ew, targets)
+    cost = _dot(r)
+    lam = 1e-3
+    for _ in range(iters):
+        g = np.empty(n_arm)
+        a = np.zeros((n_arm, n_arm))
+        for c in range(n_arm):
+            t = 0.0
+            for k in range(12):
+                t += j[k, c] * r[k]
+            g[c] = -t
+            for d in range(c, n_arm):
+                t = 0.0
+                for k in range(12):
+                    t += j[k, c] * j[k, d]
+                a[c, d] = t
+            a[c, c] = a[c, c] + lam * (a[c, c] + 1e-9)
+        step = np.empty(n_arm)
+        if cholesky_solve(a, g, step) != 0:
+            lam *= 4.0
+            if lam > 1e12:
+                break
+            continue
+        trial = q.copy()
+        trial[:n_arm] += step
+        r_t, j_t = marker_residual(trial, chain, n_arm, hw, ew, targets)
+        cost_t = _dot(r_t)
+        if cost_t < cost:
+            q, r, j, cost = trial, r_t, j_t, cost_t
+            lam = max(lam / 3.0, 1e-12)
+            if _dot(step) ** 0.5 < 1e-12:
+                break
+        else:
+            lam *= 4.0
+            if lam > 1e12:
+                break
+    return q
+
+
+def _dot(v):
+    t = 0.0
+    for x in v:
+        t += float(x) * float(x)
+    return t
+
+
+def test_compiled_solve_equals_the_plain_levenberg_marquardt_bit_for_bit(default_scenario):
+    """The kernel's shortcuts (J^T J once per point, no residual for a trial that rounds to
+    the point, a Jacobian only for an accepted trial) leave every iterate as it was."""
+    from humads_pin.kernels.ik import marker_solve
+
+    plant = _plant(2.00, 150.0, "male", default_scenario)
+    p = PlannerParams()
+    ik = MarkerIK(plant, p)
+    q = nominal_posture(plant, p)
+    ik.elbow_targets[:] = [(0.1, -0.3, -0.5), (0.1, 0.3, -0.5)]
+    for wheel_deg in (0.0, 1.0, 37.0, -80.0):
+        args = (plant.wheel_idx, np.radians(wheel_deg), ik.chain, plant.n_arm,
+                p.hand_weight, p.elbow_weight, ik.elbow_targets)  # fmt: skip
+        fast = marker_solve(q, *args, 200)
+        assert np.array_equal(fast, _plain_lm(q, *args)), wheel_deg
+        q = fast

@@ -40,31 +40,23 @@ def axis_rotation(axis: np.ndarray, angle: float, r: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def marker_points(
+def _joint_frames(
     q: np.ndarray,
     parents: np.ndarray,
     idx_q: np.ndarray,
     joint_rot: np.ndarray,
     joint_pos: np.ndarray,
     axes: np.ndarray,
-    frame_joint: np.ndarray,
-    frame_pos: np.ndarray,
-    n_cols: int,
-    points: np.ndarray,
-    jac: np.ndarray,
+    o_rot: np.ndarray,
+    o_pos: np.ndarray,
+    o_axis: np.ndarray,
+    r_pj: np.ndarray,
+    r_q: np.ndarray,
 ) -> None:
-    """World positions [m] of the marker frames at ``q`` into ``points`` (n_frames, 3), and
-    their point Jacobians (world-aligned, the first ``n_cols`` velocity columns) into ``jac``
-    (n_frames, 3, n_cols). Joint 0 is the world; a joint's parent precedes it. The 3x3
-    products are written out: numba hands ``@`` to BLAS, whose call costs more than them."""
+    """Every joint's world rotation, origin [m] and axis at ``q`` into ``o_rot`` (nj, 3, 3),
+    ``o_pos`` (nj, 3) and ``o_axis`` (nj, 3), which must hold zeros in row 0 (the world,
+    rotation the identity); ``r_pj``, ``r_q``: (3, 3) scratch."""
     nj = parents.shape[0]
-    o_rot = np.zeros((nj, 3, 3))
-    o_pos = np.zeros((nj, 3))
-    o_axis = np.zeros((nj, 3))
-    r_pj = np.empty((3, 3))
-    r_q = np.empty((3, 3))
-    for i in range(3):
-        o_rot[0, i, i] = 1.0
     for j in range(1, nj):
         p = parents[j]
         for a in range(3):
@@ -89,7 +81,18 @@ def marker_points(
                 o_rot[j, a, b] = (
                     r_pj[a, 0] * r_q[0, b] + r_pj[a, 1] * r_q[1, b] + r_pj[a, 2] * r_q[2, b]
                 )
-    jac[:] = 0.0
+
+
+@njit(cache=True)
+def _frame_points(
+    frame_joint: np.ndarray,
+    frame_pos: np.ndarray,
+    o_rot: np.ndarray,
+    o_pos: np.ndarray,
+    points: np.ndarray,
+) -> None:
+    """The marker frames' world positions [m] into ``points`` (n_frames, 3), from the joint
+    frames of :func:`_joint_frames`."""
     for f in range(frame_joint.shape[0]):
         fj = frame_joint[f]
         for a in range(3):
@@ -99,7 +102,25 @@ def marker_points(
                 + o_rot[fj, a, 2] * frame_pos[f, 2]
                 + o_pos[fj, a]
             )
-        k = fj
+
+
+@njit(cache=True)
+def _frame_jacobians(
+    parents: np.ndarray,
+    idx_q: np.ndarray,
+    frame_joint: np.ndarray,
+    o_pos: np.ndarray,
+    o_axis: np.ndarray,
+    points: np.ndarray,
+    n_cols: int,
+    jac: np.ndarray,
+) -> None:
+    """The marker frames' point Jacobians (world-aligned, the first ``n_cols`` velocity
+    columns) into ``jac`` (n_frames, 3, n_cols), from :func:`_joint_frames` and
+    :func:`_frame_points`."""
+    jac[:] = 0.0
+    for f in range(frame_joint.shape[0]):
+        k = frame_joint[f]
         while k > 0:  # the joints that move this frame: its parent joint and its ancestors
             col = idx_q[k]
             if col < n_cols:
@@ -111,6 +132,38 @@ def marker_points(
                 jac[f, 1, col] = az * dx - ax * dz
                 jac[f, 2, col] = ax * dy - ay * dx
             k = parents[k]
+
+
+@njit(cache=True)
+def marker_points(
+    q: np.ndarray,
+    parents: np.ndarray,
+    idx_q: np.ndarray,
+    joint_rot: np.ndarray,
+    joint_pos: np.ndarray,
+    axes: np.ndarray,
+    frame_joint: np.ndarray,
+    frame_pos: np.ndarray,
+    n_cols: int,
+    points: np.ndarray,
+    jac: np.ndarray,
+) -> None:
+    """World positions [m] of the marker frames at ``q`` into ``points`` (n_frames, 3), and
+    their point Jacobians (world-aligned, the first ``n_cols`` velocity columns) into ``jac``
+    (n_frames, 3, n_cols). Joint 0 is the world; a joint's parent precedes it. The 3x3
+    products are written out: numba hands ``@`` to BLAS, whose call costs more than them."""
+    nj = parents.shape[0]
+    o_rot = np.zeros((nj, 3, 3))
+    o_pos = np.zeros((nj, 3))
+    o_axis = np.zeros((nj, 3))
+    for i in range(3):
+        o_rot[0, i, i] = 1.0
+    _joint_frames(
+        q, parents, idx_q, joint_rot, joint_pos, axes, o_rot, o_pos, o_axis,
+        np.empty((3, 3)), np.empty((3, 3)),
+    )  # fmt: skip
+    _frame_points(frame_joint, frame_pos, o_rot, o_pos, points)
+    _frame_jacobians(parents, idx_q, frame_joint, o_pos, o_axis, points, n_cols, jac)
 
 
 @njit(cache=True)
@@ -162,10 +215,33 @@ def marker_solve(
 ) -> np.ndarray:
     """Levenberg-Marquardt from ``q0`` with the wheel at ``wheel_rad`` [rad]: the schedule of
     ``MarkerIK.solve`` (damping 1e-3, /3 on an accepted step down to 1e-12, x4 on a rejected
-    one, stop on a step under 1e-12 or a damping over 1e12)."""
+    one, stop on a step under 1e-12 or a damping over 1e12).
+
+    Two shortcuts leave every iterate bit for bit as the plain loop's: ``J^T J`` and
+    ``J^T r`` are formed once per accepted point (a rejected step leaves ``q``, ``r`` and
+    ``J`` unchanged, so they would come out the same), and a trial that rounds to ``q`` in
+    every component is rejected without its residual (its cost is ``cost`` exactly, and
+    ``cost < cost`` is false), and a trial's Jacobian is formed only once it is accepted (a
+    node ends with ~35 rejected steps while the damping climbs to 1e12, the cost at
+    round-off). Every evaluation reuses one workspace."""
     q = q0.copy()
     q[wheel_idx] = wheel_rad
-    r, j = marker_residual(q, chain, n_arm, hand_weight, elbow_weight, elbow_targets)
+    parents, idx_q, joint_rot, joint_pos, axes, frame_joint, frame_pos = chain
+    nj, nf = parents.shape[0], frame_joint.shape[0]
+    # One workspace for every evaluation (numba's allocations cost a fifth of a residual).
+    o_rot, o_pos, o_axis = np.zeros((nj, 3, 3)), np.zeros((nj, 3)), np.zeros((nj, 3))
+    for i in range(3):
+        o_rot[0, i, i] = 1.0
+    r_pj, r_q = np.empty((3, 3)), np.empty((3, 3))
+    pts, jac = np.empty((nf, 3)), np.empty((nf, 3, n_arm))
+    wh, we = math.sqrt(hand_weight), math.sqrt(elbow_weight)
+    r, r_t = np.empty(12), np.empty(12)
+    j = np.empty((12, n_arm))
+    _joint_frames(q, parents, idx_q, joint_rot, joint_pos, axes, o_rot, o_pos, o_axis, r_pj, r_q)
+    _frame_points(frame_joint, frame_pos, o_rot, o_pos, pts)
+    _marker_r(pts, wh, we, elbow_targets, r)
+    _frame_jacobians(parents, idx_q, frame_joint, o_pos, o_axis, pts, n_arm, jac)
+    _marker_j(jac, wh, we, n_arm, j)
     cost = _dot(r, r)
     lam = 1e-3
     nr = r.shape[0]
@@ -173,17 +249,21 @@ def marker_solve(
     a = np.empty((n_arm, n_arm))
     g = np.empty(n_arm)
     step = np.empty(n_arm)
+    trial = np.empty_like(q)
+    fresh = True  # J^T J and g belong to a new point
     for _ in range(iters):
-        for c in range(n_arm):
-            t = 0.0
-            for k in range(nr):
-                t += j[k, c] * r[k]
-            g[c] = -t
-            for d in range(c, n_arm):
+        if fresh:
+            for c in range(n_arm):
                 t = 0.0
                 for k in range(nr):
-                    t += j[k, c] * j[k, d]
-                jtj[c, d] = t
+                    t += j[k, c] * r[k]
+                g[c] = -t
+                for d in range(c, n_arm):
+                    t = 0.0
+                    for k in range(nr):
+                        t += j[k, c] * j[k, d]
+                    jtj[c, d] = t
+            fresh = False
         for c in range(n_arm):
             for d in range(c, n_arm):
                 a[c, d] = jtj[c, d]
@@ -194,20 +274,62 @@ def marker_solve(
             if lam > 1e12:
                 break
             continue
-        trial = q.copy()
-        trial[:n_arm] += step
-        r_t, j_t = marker_residual(trial, chain, n_arm, hand_weight, elbow_weight, elbow_targets)
-        cost_t = _dot(r_t, r_t)
-        if cost_t < cost:
-            q, r, j, cost = trial, r_t, j_t, cost_t
-            lam = max(lam / 3.0, 1e-12)
-            if math.sqrt(_dot(step, step)) < 1e-12:
-                break
-        else:
+        moved = False
+        for c in range(q.shape[0]):
+            trial[c] = q[c]
+        for c in range(n_arm):
+            trial[c] = q[c] + step[c]
+            if trial[c] != q[c]:
+                moved = True
+        accepted = False
+        if moved:
+            # The trial's residual alone; its Jacobian only if it is accepted.
+            _joint_frames(
+                trial, parents, idx_q, joint_rot, joint_pos, axes, o_rot, o_pos, o_axis,
+                r_pj, r_q,
+            )  # fmt: skip
+            _frame_points(frame_joint, frame_pos, o_rot, o_pos, pts)
+            _marker_r(pts, wh, we, elbow_targets, r_t)
+            cost_t = _dot(r_t, r_t)
+            if cost_t < cost:
+                accepted = True
+                _frame_jacobians(parents, idx_q, frame_joint, o_pos, o_axis, pts, n_arm, jac)
+                _marker_j(jac, wh, we, n_arm, j)
+                q, trial = trial, q
+                r, r_t = r_t, r
+                cost = cost_t
+                fresh = True
+                lam = max(lam / 3.0, 1e-12)
+                if math.sqrt(_dot(step, step)) < 1e-12:
+                    break
+        if not accepted:
             lam *= 4.0
             if lam > 1e12:
                 break
     return q
+
+
+@njit(cache=True)
+def _marker_r(
+    pts: np.ndarray, wh: float, we: float, elbow_targets: np.ndarray, r: np.ndarray
+) -> None:
+    """The residual of :func:`marker_residual` from the marker points, into ``r`` (12,)."""
+    for h in range(2):
+        b = 6 * h
+        for i in range(3):
+            r[b + i] = wh * (pts[h, i] - pts[2 + h, i])
+            r[b + 3 + i] = we * (pts[4 + h, i] - elbow_targets[h, i])
+
+
+@njit(cache=True)
+def _marker_j(jac: np.ndarray, wh: float, we: float, n_arm: int, jm: np.ndarray) -> None:
+    """The Jacobian of :func:`marker_residual` from the frames' Jacobians, into ``jm``."""
+    for h in range(2):
+        b = 6 * h
+        for i in range(3):
+            for c in range(n_arm):
+                jm[b + i, c] = wh * (jac[h, i, c] - jac[2 + h, i, c])
+                jm[b + 3 + i, c] = we * jac[4 + h, i, c]
 
 
 @njit(cache=True)
