@@ -359,7 +359,7 @@ class PostureTable:
     """q_d(delta) on a grid of steering angles, interpolated by cubic splines per joint.
 
     The solved grid is cached on disk (humads_pin.core.cache) under a hash of the model, the
-    parameters and this code, so a later process loads it instead of repeating the IK (~40 ms
+    parameters and this code, so a later process loads it instead of repeating the IK (~10 ms
     compiled, kernels/ik.py; ~2 s on Pinocchio from Python); ``cache=False`` always solves.
     ``compiled_ik=False`` solves on Pinocchio from Python (:class:`MarkerIK`), the reference
     the compiled IK is tested against (tests/test_posture_fast.py); it is never cached.
