@@ -343,6 +343,8 @@ def _table_key(plant: ArmWheelPlant, p: PlannerParams) -> tuple[str, dict[str, s
         "pinocchio": pin.__version__,
         "numpy": np.__version__,
         "planner_source_sha256": _source_sha256(),
+        # The solver's source too: a change of its arithmetic changes the table's last digits.
+        "ik_source_sha256": _ik_source_sha256(),
         "model_sha256": hashlib.sha256(plant.model.saveToString().encode()).hexdigest(),
         "wheel_idx": str(plant.wheel_idx),
         "n_arm": str(plant.n_arm),
@@ -353,6 +355,11 @@ def _table_key(plant: ArmWheelPlant, p: PlannerParams) -> tuple[str, dict[str, s
 @functools.cache
 def _source_sha256() -> str:
     return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+
+
+@functools.cache
+def _ik_source_sha256() -> str:
+    return hashlib.sha256(Path(ik_kernels.__file__).read_bytes()).hexdigest()
 
 
 class PostureTable:
