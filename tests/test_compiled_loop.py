@@ -318,3 +318,25 @@ def test_eq1_and_eq2_kernels_are_the_blocks_arithmetic():
     assert rk.gaze_steering(1.5, y_star, y_star) == 0.0
     with pytest.raises(ZeroDivisionError):  # rk.new_delay validates nothing: the blocks do
         rk.new_delay(0.0, 0.1)
+
+
+def test_a_run_in_chunks_is_the_run_in_one_piece(default_scenario, models, monkeypatch):
+    """Between chunks of outer steps Python runs (a Ctrl-C or SIGTERM is acted on within one
+    chunk): any chunking gives the same run to the last bit."""
+    gains = default_scenario.modes["tense"]
+    whole = loop.simulate(default_scenario, CONDITIONS["conflict1"], gains, models)
+    calls = []
+    real = compiled_loop._run
+
+    def counted(*args):
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(compiled_loop, "_run", counted)
+    monkeypatch.setattr(compiled_loop, "CHUNK_OUTER_STEPS", 7)
+    chunked = loop.simulate(default_scenario, CONDITIONS["conflict1"], gains, models)
+    tm = default_scenario.timing
+    n_outer = math.ceil((round(tm.duration_s / default_scenario.simulation.dt_s)) / 4 + 1e-9)
+    assert len(calls) >= n_outer // 7 > 100
+    for name, a in whole.signals.items():
+        assert np.array_equal(a, chunked.signals[name], equal_nan=True), name

@@ -160,7 +160,22 @@ STEERING = Layout(
 #: the physics steps taken and the plant's clock [s] (both from their values at the start),
 #: the actuator's saturated flag of the last step (1.0) and the pedal of the car's last step
 #: [%] (from its value at the start: the single-track car's lateral acceleration reads it).
-STATUS = Layout((("rc", 1), ("outer", 1), ("steps", 1), ("t_s", 1), ("saturated", 1), ("pedal", 1)))
+STATUS = Layout(
+    (
+        ("rc", 1),
+        ("outer", 1),
+        ("steps", 1),
+        ("t_s", 1),
+        ("saturated", 1),
+        ("pedal", 1),
+        ("j0", 1),
+        ("j1", 1),
+        ("sensor", 1),
+    )
+)
+#: Outer steps per call of :func:`_run` (5 s of a run at 20 ms, a few ms of computing): between
+#: calls Python runs, so a Ctrl-C or SIGTERM is acted on within one chunk, not after the run.
+CHUNK_OUTER_STEPS = 250
 _RE = REASON.offsets
 _AS = ASSIST.offsets
 _CA = CAR.offsets
@@ -397,7 +412,9 @@ def _make_run(kernels_digest: str) -> Any:
         ystate: np.ndarray,
         status: np.ndarray,
     ) -> None:
-        """The whole run (module docstring); ``status`` (:data:`STATUS`) says how it ended."""
+        """Outer steps ``status[j0]`` up to ``status[j1]`` of the run (module docstring; the
+        caller calls it chunk after chunk); ``status`` (:data:`STATUS`) carries what one chunk
+        hands the next and says how it ended."""
         _ = kernels_digest  # part of the cache key only
         na = q.shape[0] - 1
         wi = na
@@ -423,9 +440,9 @@ def _make_run(kernels_digest: str) -> Any:
         saturated = status[_SS.saturated] > 0.5
         drv_out = np.zeros(5)
         ads_out = np.zeros(5)
-        sensor_nm = 0.0
+        sensor_nm = status[_SS.sensor]
         status[_SS.rc] = 0.0
-        for j in range(n_outer):
+        for j in range(int(status[_SS.j0]), min(int(status[_SS.j1]), n_outer)):
             status[_SS.outer] = j
             # begin: reference (sampled at t0 + j every dt before the run) -> reasoning ->
             # loads (none) -> cabin -> steering, at the outer rate
@@ -514,6 +531,7 @@ def _make_run(kernels_digest: str) -> Any:
                 delta_sum += 0.5 * (steer0 + _road_angle(eps, q, st))
             status[_SS.steps], status[_SS.t_s] = steps, t_plant
             status[_SS.saturated] = 1.0 if saturated else 0.0
+            status[_SS.sensor] = sensor_nm
             # vehicle, over the outer step that just ran (none after the last logged step)
             if k0 + every < n:
                 delta_mean = delta_sum / every
@@ -698,16 +716,23 @@ def run_compiled(
     start = (plant.q.copy(), plant.v.copy(), plant.t_s, vs.copy(), veh.t_s, ystate.copy(),
              core.work.copy(), plant.steer.copy(), plant.cabin_gen_force.copy(),
              float(status[STATUS.pedal]))  # fmt: skip
-    _run(
-        tm.dt_s, tm.every, tm.n_steps, tm.t0_s, ref,
-        drv, drv_pedal, drv_steer, plan.ads is not None, ads, ads_pedal, ads_steer,
-        assist, cabin, base_v, base_a, steering, vs, car,
-        tree, plant.q, plant.v, core.parameters, core.coefficients, core.work,
+    scratch = (
         np.asfortranarray(np.zeros((nv, nv))), np.zeros(nv), np.asfortranarray(np.zeros((6, nv))),
         np.zeros((nj, 12)), np.zeros((nj, YO_COLS)), np.zeros((nj, YO_COLS)),
-        np.zeros((nj, WORK_COLS)), plant.cabin_gen_force, plant.steer, plant.grip_state,
-        outer_log, outer_idx, loop_log, loop_idx, arm_log, joint_log, ystate, status,
+        np.zeros((nj, WORK_COLS)),
     )  # fmt: skip
+    for j0 in range(0, n_outer, CHUNK_OUTER_STEPS):
+        status[STATUS.j0], status[STATUS.j1] = j0, j0 + CHUNK_OUTER_STEPS
+        _run(
+            tm.dt_s, tm.every, tm.n_steps, tm.t0_s, ref,
+            drv, drv_pedal, drv_steer, plan.ads is not None, ads, ads_pedal, ads_steer,
+            assist, cabin, base_v, base_a, steering, vs, car,
+            tree, plant.q, plant.v, core.parameters, core.coefficients, core.work, *scratch,
+            plant.cabin_gen_force, plant.steer, plant.grip_state,
+            outer_log, outer_idx, loop_log, loop_idx, arm_log, joint_log, ystate, status,
+        )  # fmt: skip
+        if status[STATUS.rc] != 0.0:
+            break
     if status[STATUS.rc] != 0.0:
         q0, v0, pt0, vs0, vt0, y0, w0, st0, f0, pedal0 = start
         plant.set_state(q0, v0, t_s=pt0)
