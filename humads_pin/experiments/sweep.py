@@ -42,6 +42,7 @@ from humads_pin.scenario.sweep_spec import RunSpec, base_scenario, load_sweep_sp
 from humads_pin.sim.loop import warm_up_compiled
 from humads_pin.sim.models import Models
 from humads_pin.sim.result import check_run_memory
+from humads_pin.store.hdf5 import provenance
 from humads_pin.store.outdir import output_folder
 from humads_pin.store.sensitivity import SWEEP_SENSITIVITY_CSV, write_sensitivity_csv
 from humads_pin.store.sweep import (
@@ -508,6 +509,9 @@ def _run_here_batched(
     # Runs with a part on disk before they run (a failed run run again): a part found after
     # its batch's process died is this run's only if it was not there before.
     stale = {r.run_id for r in runs if part_path(out, r.run_id).exists()}
+    # The parts' provenance (git describe, library versions: tens of ms, cached per process)
+    # asked here once, so that the children inherit it instead of each asking per batch.
+    provenance()
 
     def done_one(f: Finished[RunSpec]) -> None:
         nonlocal failed
