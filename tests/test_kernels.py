@@ -506,3 +506,19 @@ def test_every_assist_uses_the_one_eq9():
     y = YieldingAds(gain_nm_per_rad=10.0)
     y.reset(None)
     assert paper.torque(obs) == act.paper_torque(0.05, 0.02) == act.torque(obs) == y.torque(obs)
+
+
+def test_pedal_map_kernel_closed_form_and_the_block():
+    """Linear in the stroke to m a_drive at +100 %, -m a_brake at -100 %, saturating beyond;
+    the block's pedal_force_n is the kernel's arithmetic."""
+    from humads_pin.blocks.vehicle import VehicleParams, pedal_force_n
+
+    m, a_d, a_b = 1500.0, 3.0, 8.0
+    assert bicycle.pedal_force(m, a_d, a_b, 50.0) == pytest.approx(0.5 * m * a_d)
+    assert bicycle.pedal_force(m, a_d, a_b, -25.0) == pytest.approx(-0.25 * m * a_b)
+    assert bicycle.pedal_force(m, a_d, a_b, 250.0) == m * a_d
+    assert bicycle.pedal_force(m, a_d, a_b, -1e9) == -m * a_b
+    p = VehicleParams()
+    for pct in (-130.0, -40.0, 0.0, 12.5, 100.0):
+        got = bicycle.pedal_force(p.mass_kg, p.max_drive_accel_mps2, p.max_brake_accel_mps2, pct)
+        assert pedal_force_n(p, pct) == got

@@ -38,12 +38,15 @@ import numpy as np
 
 from humads_pin.core.config import unknown_key
 from humads_pin.core.errors import InputError, Range, SimulationError, check_positive, check_ranges
+from humads_pin.kernels.bicycle import pedal_force as _pedal_kernel
 from humads_pin.kernels.bicycle import rates as _rates_kernel
 from humads_pin.kernels.bicycle import rk4_step as _rk4_kernel
 from humads_pin.kernels.bicycle import tyre_forces
 from humads_pin.kernels.tyre import FIALA, MAGIC_FORMULA
 
 _tyre_forces = tyre_forces.py_func
+# The pedal map's kernel's Python source (the compiled loop inlines the kernel itself).
+_pedal_force = _pedal_kernel.py_func
 
 #: Order of the entries of :attr:`Vehicle.state` and of :meth:`Vehicle.derivatives`.
 STATE_NAMES = ("x_m", "y_m", "psi_rad", "beta_rad", "yaw_rate_radps", "speed_mps")
@@ -297,9 +300,14 @@ def pedal_force_n(params: VehicleParams, pedal_pct: float) -> float:
     accelerator up to ``m * max_drive_accel`` at +100 %, negative = brake down to
     ``-m * max_brake_accel`` at -100 %. Strokes beyond +/-100 % saturate, as a real pedal does.
     """
-    p = min(100.0, max(-100.0, float(pedal_pct)))
-    accel = params.max_drive_accel_mps2 if p >= 0.0 else params.max_brake_accel_mps2
-    return params.mass_kg * accel * p / 100.0
+    return float(
+        _pedal_force(
+            params.mass_kg,
+            params.max_drive_accel_mps2,
+            params.max_brake_accel_mps2,
+            float(pedal_pct),
+        )
+    )
 
 
 def resistance_force_n(params: VehicleParams, speed_mps: float) -> float:

@@ -13,6 +13,25 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
+def pedal_force(
+    mass_kg: float, max_drive_accel_mps2: float, max_brake_accel_mps2: float, pedal_pct: float
+) -> float:
+    """Longitudinal force [N] of the pedal stroke [%]: linear in the stroke up to
+    ``m * max_drive_accel`` at +100 % and down to ``-m * max_brake_accel`` at -100 %,
+    saturating beyond (blocks/vehicle.py ``pedal_force_n`` says why: ESTIMATE).
+
+    Args:
+        mass_kg: m [kg].
+        max_drive_accel_mps2: the drive's acceleration at full accelerator [m/s^2].
+        max_brake_accel_mps2: the brake's deceleration at full brake [m/s^2].
+        pedal_pct: the stroke, positive accelerator, negative brake [%].
+    """
+    p = min(100.0, max(-100.0, pedal_pct))
+    accel = max_drive_accel_mps2 if p >= 0.0 else max_brake_accel_mps2
+    return mass_kg * accel * p / 100.0
+
+
+@njit(cache=True, inline="always")
 def tyre_forces(
     beta: float, r: float, v: float, delta_f: float, kf2: float, kr2: float, lf: float, lr: float
 ) -> tuple[float, float]:

@@ -70,7 +70,7 @@ from humads_pin.blocks.steering import EpsSteering, PaperColumn
 from humads_pin.blocks.vehicle import MIN_SPEED_MPS, RK4_STABILITY_LIMIT, Vehicle
 from humads_pin.kernels import source_digest
 from humads_pin.kernels.ads import eq9_torque, new_yield_state, saturate, yielding_authority
-from humads_pin.kernels.bicycle import rates, rk4_step, tyre_forces
+from humads_pin.kernels.bicycle import pedal_force, rates, rk4_step, tyre_forces
 from humads_pin.kernels.cabin import cabin_acceleration
 from humads_pin.kernels.grip import GRIP_STATE
 from humads_pin.kernels.layout import Layout
@@ -239,9 +239,7 @@ def _road_angle(eps: bool, q: np.ndarray, st: np.ndarray) -> float:
 @njit(cache=True, inline="always")
 def _pedal_force(car: np.ndarray, pedal: float) -> float:
     """The pedal's longitudinal force [N] (blocks/vehicle.py ``pedal_force_n``)."""
-    pc = min(100.0, max(-100.0, pedal))
-    acc = car[_CA.max_drive] if pc >= 0.0 else car[_CA.max_brake]
-    return car[_CA.mass] * acc * pc / 100.0
+    return pedal_force(car[_CA.mass], car[_CA.max_drive], car[_CA.max_brake], pedal)
 
 
 @njit(cache=True, inline="always")
