@@ -162,3 +162,21 @@ def test_missing_file(tmp_path):
         InputError, match="not found; expected a CSV file with columns time_s, speed_mps, lateral_m"
     ):
         load_reference_csv(path, min_span_s=1.0)
+
+
+def test_grid_samples_are_the_calls_time_by_time():
+    """GridSampled.samples (the compiled loop's reference samples) gives, time by time, exactly
+    what a call gives: the table on grid points, the function off them."""
+    import numpy as np
+
+    from humads_pin.blocks.reference import GridSampled, sample_times
+
+    def f(t):
+        return np.sin(1.3 * np.asarray(t)) + 0.1 * np.asarray(t)
+
+    g = GridSampled(f, 13.0, 0.02, 40.0)
+    t = 13.0 + (np.arange(1200) * 4) * 0.005  # the loop's t_out, on the grid
+    probe = np.concatenate([t, t + 0.5, t + 0.0137, [12.0, 41.0]])  # ahead, off grid, outside
+    got = g.samples(probe)
+    assert [float(x) for x in got] == [g(float(x)) for x in probe]
+    assert [float(x) for x in sample_times(lambda _t: 0.25, probe[:5])] == [0.25] * 5

@@ -421,11 +421,11 @@ class TaskReasoning:
         agent's eqs. 1-2 itself: its parameters, reference functions and eq. 2's gains, when
         the agent is fresh (not yet updated), on the straight road, with the paper's law (or
         frozen) and a derivative half width; else None (the loop then calls :meth:`update`)."""
-        law = self._law
+        law, frame = self._law, self._frame
         if (
             self._t_prev is not None
             or self._path is not None
-            or not isinstance(self._frame, StraightRoadFrame)
+            or not isinstance(frame, StraightRoadFrame)
             or self._hw is None
             or (self._frozen is None and type(law) is not PaperLaw)
         ):
@@ -437,7 +437,7 @@ class TaskReasoning:
             self._frozen,
             self._x_of_t,
             self._v_of_t,
-            self._frame.target_offset_m,
+            frame.target_of_t,
             law.steering_gain_rad_per_m if type(law) is PaperLaw else math.nan,
             law.gaze_time_s if type(law) is PaperLaw else math.nan,
         )

@@ -371,11 +371,12 @@ class GridSampled:
     thousands of scalar ones. Off-grid times fall back to the function itself.
     """
 
-    __slots__ = ("_f", "_inv_dt", "_t0", "_values")
+    __slots__ = ("_array", "_f", "_inv_dt", "_t0", "_values")
 
     def __init__(self, f: Callable[[Any], Any], t0_s: float, dt_s: float, t1_s: float) -> None:
         n = int(math.floor((t1_s - t0_s) / dt_s + 1e-9)) + 1
-        self._values = np.asarray(f(t0_s + dt_s * np.arange(n)), dtype=float).tolist()
+        self._array = np.asarray(f(t0_s + dt_s * np.arange(n)), dtype=float)
+        self._values = self._array.tolist()
         self._f, self._t0, self._inv_dt = f, t0_s, 1.0 / dt_s
 
     def __call__(self, t: float) -> float:
@@ -385,6 +386,26 @@ class GridSampled:
         if abs(u - i) < 1e-6 and 0 <= i < len(self._values):
             return self._values[i]
         return float(self._f(t))
+
+    def samples(self, t: np.ndarray) -> np.ndarray:
+        """The function at every time of ``t`` [s], each exactly as :meth:`__call__` gives it
+        (the table on grid points, the function itself off them), without a call per time."""
+        u = (t - self._t0) * self._inv_dt
+        i = np.rint(u)  # round half to even, as round()
+        on = (np.abs(u - i) < 1e-6) & (i >= 0) & (i < self._array.size)
+        out = np.empty(t.shape)
+        out[on] = self._array[i[on].astype(np.int64)]
+        for k in np.flatnonzero(~on).tolist():
+            out[k] = float(self._f(float(t[k])))
+        return out
+
+
+def sample_times(f: Callable[[float], float], t: np.ndarray) -> np.ndarray:
+    """``f`` at every time of ``t`` [s] as float(f(t_k)) gives it; one table look-up for a
+    :class:`GridSampled` (the reference blocks' functions), a call per time otherwise."""
+    if isinstance(f, GridSampled):
+        return f.samples(t)
+    return np.array([float(f(x)) for x in t.tolist()])
 
 
 class TimeReference(Protocol):

@@ -143,6 +143,11 @@ class StraightRoadFrame:
         )
         return self.frame
 
+    @property
+    def target_of_t(self) -> Callable[[float], float]:
+        """The desired lateral position y_d [m] against reference time [s] it was given."""
+        return self._target
+
     def target_offset_m(self, t_ref_s: float) -> float:
         """y_d(t) [m] (:class:`RoadFrameSource`)."""
         return float(self._target(t_ref_s))

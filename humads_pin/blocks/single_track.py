@@ -40,6 +40,7 @@ from humads_pin.kernels.single_track import (
     axle_drive_forces,
     axle_forces,
     rk4_step,
+    substeps,
 )
 from humads_pin.kernels.single_track import rates as _rates
 
@@ -49,6 +50,7 @@ from humads_pin.kernels.single_track import rates as _rates
 _axle_forces = axle_forces.py_func
 _acceleration_x = acceleration_x.py_func
 _axle_drive_forces = axle_drive_forces.py_func
+_substeps = substeps.py_func
 
 
 def kernel_params(params: VehicleParams, g_mps2: float = G_MPS2) -> tuple[float, ...]:
@@ -319,10 +321,8 @@ class SingleTrackVehicle:
         if not dt_s > 0.0:
             raise InputError(f"dt_s={dt_s!r} is invalid: allowed values are > 0")
         v = self._s[5]
-        # Sub-steps where one RK4 step of dt_s would be unstable: the lateral modes at low
-        # speed (~1/V) and the tyres' lag at high speed (V / sigma).
-        lam = max(self._lam_per_v / v, v * self._inv_sigma)
-        n = max(1, math.ceil(dt_s * lam / RK4_STABILITY_LIMIT))
+        # Sub-steps where one RK4 step of dt_s would be unstable (the kernel says why).
+        n = _substeps(dt_s, self._lam_per_v, v, self._inv_sigma, RK4_STABILITY_LIMIT)
         h = dt_s / n
         fxf, fxr = self._long_forces(pedal_pct)
         self._pedal = float(pedal_pct)

@@ -156,6 +156,15 @@ def axle_drive_forces(
     return share * f_pedal, (1.0 - share) * f_pedal
 
 
+@njit(cache=True, inline="always")
+def substeps(dt_s: float, lam_per_v: float, v: float, inv_sigma: float, limit: float) -> int:
+    """RK4 sub-steps of a step ``dt_s`` [s] where one would be unstable: the lateral modes at
+    low speed (|lambda| ~ ``lam_per_v`` / V) and the tyres' lag at high speed (V / sigma),
+    each sub-step within the RK4 stability ``limit`` (|lambda| h <= limit)."""
+    lam = max(lam_per_v / v, v * inv_sigma)
+    return max(1, int(math.ceil(dt_s * lam / limit)))
+
+
 @njit(cache=True)
 def rk4_step(
     state: State,

@@ -1,9 +1,10 @@
-"""The closed loop compiled end to end for the built-in blocks: one numba call per run.
+"""The closed loop compiled end to end for the built-in blocks: a few numba calls per run.
 
 :class:`~humads_pin.sim.loop.OuterLoop` runs the diagram (sim/diagram.py) block by block from
 Python; a run's ~1100 outer steps and ~4400 physics steps then cost ~60 % of its time in
 Python calls between fast kernels (docs/performance.md). This module runs the *same* loop body,
-in the same order with the same kernels, inside one compiled function, :func:`_run`, whenever
+in the same order with the same kernels, inside one compiled function, :func:`_run` (called
+once per chunk of :data:`CHUNK_OUTER_STEPS` outer steps), whenever
 every block of the run is one it knows (:func:`compiled_plan` says which and why not):
 
 - reference: the time-based trace (the overtaking study), sampled on the outer grid in Python
@@ -37,7 +38,8 @@ before the run (its far point, at t + T_f while T_f V is beyond the near distanc
 compiling it would take the reference's cubic spline evaluated inside the run. The logs have the
 same layout either way (the loop allocates them), and ``tests/test_compiled_loop.py`` checks
 every signal of every condition against ``OuterLoop`` on the compiled engine (1e-9; they differ
-only by the rigid-body terms' rounding) and on the reference engine.
+only by the rigid-body terms' rounding); ``tests/test_compiled.py`` checks the reference engine
+against the compiled one.
 
 Errors: the compiled run stops at the first failure (a reasoning output or a vehicle input not
 finite, the vehicle's RK4 limit or speed floor, the planner leaving its table, a singular step,
@@ -63,7 +65,7 @@ from humads_pin.blocks.cabin import CabinMotion
 from humads_pin.blocks.compiled import OUTPUT, PAR, RC_OK, WORK, core_step
 from humads_pin.blocks.crosswind import NoLoads
 from humads_pin.blocks.reasoning import StraightRoadSpec
-from humads_pin.blocks.reference import RunReference
+from humads_pin.blocks.reference import RunReference, sample_times
 from humads_pin.blocks.rigid_tree import tree_vector
 from humads_pin.blocks.single_track import SingleTrackVehicle
 from humads_pin.blocks.steering import EpsSteering, PaperColumn
@@ -84,7 +86,7 @@ from humads_pin.kernels.reasoning import (
     predicted_offset,
 )
 from humads_pin.kernels.rigid_body import WORK_COLS, YO_COLS, cabin_force, dynamics
-from humads_pin.kernels.single_track import acceleration_x, axle_drive_forces, axle_forces
+from humads_pin.kernels.single_track import acceleration_x, axle_drive_forces, axle_forces, substeps
 from humads_pin.kernels.single_track import rates as single_track_rates
 from humads_pin.kernels.single_track import rk4_step as single_track_step
 from humads_pin.kernels.steering import ALIGNING_STEP_RAD, STEER, aligning_load
@@ -311,8 +313,7 @@ def _vehicle_step(car: np.ndarray, vs: np.ndarray, h: float, delta: float, pedal
         vs[0], vs[1], vs[2], vs[3], vs[4], vs[5] = nx
     else:
         sp, tp, tk = _single_track(car)
-        lam = max(car[_CA.lam_per_v] / v, v * car[_CA.inv_sigma])
-        n_sub = max(1, int(math.ceil(h * lam / RK4_STABILITY_LIMIT)))
+        n_sub = substeps(h, car[_CA.lam_per_v], v, car[_CA.inv_sigma], RK4_STABILITY_LIMIT)
         h_sub = h / n_sub
         fxf, fxr = _axle_drive(car, pedal)
         s = (vs[0], vs[1], vs[2], vs[3], vs[4], v, vs[6], vs[7])
@@ -632,18 +633,17 @@ def _reference_samples(b: Blocks, plan: CompiledPlan, n_outer: int) -> np.ndarra
     """Per outer step j: y_ref, V_ref (logged), x_ref, and the driver's and the ADS's eq. 2
     targets T_p ahead, from the reference block's own functions at the loop's own times."""
     tm = b.timing
-    dt, every, t0 = tm.dt_s, tm.every, tm.t0_s
     ref = b.reference
     d, a = plan.driver, plan.ads
+    # Elementwise exactly OuterLoop.begin's t_out = t0 + j * every * dt.
+    t = tm.t0_s + (np.arange(n_outer) * tm.every) * tm.dt_s
     out = np.zeros((n_outer, 5))
-    for j in range(n_outer):
-        t = t0 + j * every * dt  # exactly OuterLoop.begin's t_out
-        out[j, 0], out[j, 1] = ref.lateral(t), ref.speed(t)
-        out[j, 2] = d.x_of_t(t)
-        if d.frozen_steering_rad is None:
-            out[j, 3] = d.target_of_t(t + d.gaze_time_s)
-        if a is not None:
-            out[j, 4] = a.target_of_t(t + a.gaze_time_s)
+    out[:, 0], out[:, 1] = sample_times(ref.lateral, t), sample_times(ref.speed, t)
+    out[:, 2] = sample_times(d.x_of_t, t)
+    if d.frozen_steering_rad is None:
+        out[:, 3] = sample_times(d.target_of_t, t + d.gaze_time_s)
+    if a is not None:
+        out[:, 4] = sample_times(a.target_of_t, t + a.gaze_time_s)
     return out
 
 
